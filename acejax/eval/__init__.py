@@ -1,0 +1,1 @@
+"""acejax.eval"""
