@@ -33,7 +33,8 @@ def quantize_position(xy: jnp.ndarray, pos_bin_m: jnp.ndarray) -> jnp.ndarray:
     return jnp.clip(b, -_POS_OFFSET, _POS_OFFSET - 1).astype(jnp.int32)
 
 
-def quantize_direction(d: jnp.ndarray, dir_bin_deg: jnp.ndarray, dir_bins: jnp.ndarray) -> jnp.ndarray:
+def quantize_direction(d: jnp.ndarray, dir_bin_deg: jnp.ndarray,
+                       dir_bins: jnp.ndarray) -> jnp.ndarray:
     """Quant_d: direction vectors [..., 2] (any length; z ignored) → bin [...] int32 in
     [0, dir_bins)."""
     d = jnp.asarray(d, jnp.float32)

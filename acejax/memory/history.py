@@ -46,7 +46,8 @@ class History:
 
 
 def begin(history: History, start: jax.Array, active: jax.Array) -> History:
-    """Open a decision at position ``start`` [D] where ``active`` [] bool (a frontier was chosen)."""
+    """Open a decision at position ``start`` [D] where ``active`` [] bool (a frontier was
+    chosen)."""
     return replace(history, pending=jnp.asarray(active, bool),
                    pending_start=jnp.where(active, jnp.asarray(start, jnp.float32),
                                            history.pending_start))

@@ -34,8 +34,8 @@ import jax.numpy as jnp
 from acejax.memory import frontier_status as fs
 from acejax.memory import history as hist
 from acejax.memory.frontier_keys import NO_KEY, frontier_keys
-from acejax.policy.params import BASELINE_ACE, BASELINE_HOLISTIC, BASELINE_SEPARATED, ACEParams
-from acejax.policy.progress import (low_progress_score, progress_penalty, window_progress)
+from acejax.policy.params import BASELINE_ACE, BASELINE_HOLISTIC, ACEParams
+from acejax.policy.progress import low_progress_score, progress_penalty, window_progress
 from acejax.policy.prospective import base_utility
 from acejax.policy.rejection import effective_task_cue, visual_rejection
 from acejax.policy.selection import regulated_utility, select
@@ -70,6 +70,7 @@ class Decision:
     """
 
     step: jax.Array  # [] int32
+    agent_pos: jax.Array  # [2] float32, p_t = p_s of this decision (m)
     chosen: jax.Array  # [] int32, index of F^{i⋆}; -1 when none_selectable
     none_selectable: jax.Array  # [] bool, every frontier invalid or rejected
     chosen_key: jax.Array  # [] int32, c⋆ (-1 when none)
@@ -159,7 +160,7 @@ def decide(params: ACEParams, status: fs.FrontierStatus, history: hist.History,
     history = hist.begin(history, agent_pos, ~none)
 
     decision = Decision(
-        step=step, chosen=chosen, none_selectable=none, chosen_key=chosen_key, valid=valid,
+        step=step, agent_pos=agent_pos, chosen=chosen, none_selectable=none, chosen_key=chosen_key, valid=valid,
         key=keys, known=look.known & valid, inserted=look.inserted, r=r, h=h, r_tilde=r_tilde,
         kappa=kappa, z=z, place=place, rejected=rejected, chi=chi, window_n=n,
         window_length=length, window_displacement=disp, path_m=path_before,
@@ -182,9 +183,21 @@ def record_outcome(status: fs.FrontierStatus, history: hist.History, end_pos: ja
     return status, history
 
 
+def place_type_requests(params: ACEParams, status: fs.FrontierStatus, valid: jax.Array,
+                        centroid: jax.Array, direction: jax.Array, step: jax.Array) -> jax.Array:
+    """bool [M]: the frontiers whose place type ℓ ``decide`` will read at this step (keys new to
+    R_t, Eq. 16), so the driver asks the VLM for ℓ only there. Same arguments as the matching
+    fields of ``decide``; call it with the status ``decide`` will receive."""
+    keys = frontier_keys(centroid, direction, jnp.asarray(valid, bool), params.pos_bin_m,
+                         params.dir_bin_deg, params.dir_bins)
+    return fs.place_type_needed(status, keys, jnp.asarray(step, jnp.int32),
+                                params.status_lifetime)
+
+
 # Batched entry points: one compiled program for every configuration (leaves carry B).
 decide_batch = jax.jit(jax.vmap(decide))
 record_outcome_batch = jax.jit(jax.vmap(record_outcome))
+place_type_requests_batch = jax.jit(jax.vmap(place_type_requests))
 
 
 def new_state(batch: int, capacity: int = fs.DEFAULT_CAPACITY

@@ -70,7 +70,8 @@ class ACEParams:
     baseline: jax.Array  # i32, BASELINE_ACE | BASELINE_HOLISTIC | BASELINE_SEPARATED
 
     @staticmethod
-    def from_configs(configs: Sequence[ACEConfig], map_config: MapConfig | None = None) -> "ACEParams":
+    def from_configs(configs: Sequence[ACEConfig],
+                     map_config: MapConfig | None = None) -> "ACEParams":
         """Stack ``configs`` into a batch: every leaf gets a leading axis B = len(configs)."""
         if len(configs) == 0:
             raise ConfigError("configs=[]: need at least one ACEConfig")
