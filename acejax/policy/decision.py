@@ -160,8 +160,8 @@ def decide(params: ACEParams, status: fs.FrontierStatus, history: hist.History,
     history = hist.begin(history, agent_pos, ~none)
 
     decision = Decision(
-        step=step, agent_pos=agent_pos, chosen=chosen, none_selectable=none, chosen_key=chosen_key, valid=valid,
-        key=keys, known=look.known & valid, inserted=look.inserted, r=r, h=h, r_tilde=r_tilde,
+        step=step, agent_pos=agent_pos, chosen=chosen, none_selectable=none,
+        chosen_key=chosen_key, valid=valid, key=keys, known=look.known & valid, inserted=look.inserted, r=r, h=h, r_tilde=r_tilde,
         kappa=kappa, z=z, place=place, rejected=rejected, chi=chi, window_n=n,
         window_length=length, window_displacement=disp, path_m=path_before,
         prog_active=prog_active, p_prog=p_prog, u_base=u_base, u=u)
@@ -204,3 +204,19 @@ def new_state(batch: int, capacity: int = fs.DEFAULT_CAPACITY
               ) -> tuple[fs.FrontierStatus, hist.History]:
     """Empty R_t and H_t for ``batch`` slots."""
     return fs.FrontierStatus.empty(capacity, batch), hist.History.empty(batch=batch)
+
+
+@jax.jit
+def reset_slots(status: fs.FrontierStatus, history: hist.History, fresh: jax.Array
+                ) -> tuple[fs.FrontierStatus, hist.History]:
+    """Batched R_t, H_t with the slots where ``fresh`` [B] bool is True emptied (a slot that
+    starts a new episode under continuous batching); other slots are untouched."""
+    b = fresh.shape[0]
+    empty_s = fs.FrontierStatus.empty(status.capacity, b)
+    empty_h = hist.History.empty(history.capacity, history.start.shape[-1], b)
+
+    def pick(new, old):
+        return jnp.where(fresh.reshape((b,) + (1,) * (old.ndim - 1)), new, old)
+
+    return (jax.tree_util.tree_map(pick, empty_s, status),
+            jax.tree_util.tree_map(pick, empty_h, history))

@@ -9,7 +9,8 @@ from acejax.config import PLACE_TYPES, ACEConfig
 from acejax.memory import history as hist
 from acejax.memory.frontier_status import FrontierStatus
 from acejax.policy.decision import (FrontierInputs, decide, decide_batch, new_state,
-                                    place_type_requests, record_outcome, record_outcome_batch)
+                                    place_type_requests, record_outcome, record_outcome_batch,
+                                    reset_slots)
 from acejax.policy.params import ACEParams
 
 BEDROOM = PLACE_TYPES.index("bedroom")
@@ -322,3 +323,15 @@ def test_one_trace_serves_every_configuration():
         fn(ACEParams.from_configs(cfgs), s, h, fi, jnp.zeros((b, 2)), jnp.zeros(b, jnp.int32),
            jnp.full(b, -1, jnp.int32))
     assert len(traces) == 1
+
+
+def test_reset_slots_empties_only_the_fresh_slots():
+    _, s_b, h_b = run_sweep(SWEEP[:3], scenario(3)[:3])
+    s2, h2 = reset_slots(s_b, h_b, jnp.array([False, True, False]))
+    empty_s, empty_h = new_state(1, capacity=8)
+    for new, old, e in zip(jax.tree_util.tree_leaves((s2, h2)),
+                           jax.tree_util.tree_leaves((s_b, h_b)),
+                           jax.tree_util.tree_leaves((empty_s, empty_h))):
+        np.testing.assert_array_equal(np.asarray(new)[[0, 2]], np.asarray(old)[[0, 2]])
+        np.testing.assert_array_equal(new[1], e[0])
+    assert int(h_b.count[1]) == 3 and bool(s_b.valid[1].any())
