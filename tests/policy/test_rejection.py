@@ -46,13 +46,14 @@ def test_in_place_set_guards_indices():
 
 _reject = jax.jit(visual_rejection)
 
-rows = st.tuples(st.integers(0, 5), st.floats(0, 1, width=32), st.floats(0, 1, width=32),
-                 st.integers(-1, len(PLACE_TYPES)))
+# XLA on the CPU flushes float32 subnormals to zero, NumPy does not: keep them out.
+unit = st.floats(0, 1, width=32, allow_subnormal=False)
+rows = st.tuples(st.integers(0, 5), unit, unit, st.integers(-1, len(PLACE_TYPES)))
 
 
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=300, deadline=None)
 @given(rows=st.lists(rows, min_size=1, max_size=8),
-       n_z=st.integers(0, 4), psi_cov=st.floats(0, 1, width=32), psi_task=st.floats(0, 1, width=32),
+       n_z=st.integers(0, 4), psi_cov=unit, psi_task=unit,
        sup=st.lists(st.booleans(), min_size=len(PLACE_TYPES), max_size=len(PLACE_TYPES)))
 def test_rejection_needs_all_four_conditions(rows, n_z, psi_cov, psi_task, sup):
     z, kappa, rt, place = (np.array(c) for c in zip(*rows))
