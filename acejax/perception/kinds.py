@@ -93,7 +93,7 @@ class Task:
         return self.kind == "question"
 
     def prompt_line(self, fragments: Mapping[str, str]) -> str:
-        return fragments[f"task.{self.kind}"].replace("$text", self.text.strip())
+        return fragments[f"task.{self.kind}"].replace("$text", self.text.strip()).strip()
 
     def goal_images(self) -> tuple[ImageRef, ...]:
         return (self.image.with_caption("Goal image"),) if self.image is not None else ()

@@ -18,6 +18,7 @@ the queue retries, so that every attempt is counted.
 
 from __future__ import annotations
 
+import asyncio
 import base64
 import os
 from dataclasses import dataclass
@@ -153,7 +154,10 @@ class OpenAIBackend(Backend):
     async def complete(self, request: VLMRequest, *, repair: Repair | None = None,
                        timeout_s: float | None = None) -> Completion:
         d = request.decoding
-        kwargs = {"model": self.model, "messages": self.messages(request, repair),
+        # Decoding, resizing and JPEG-encoding images is CPU work (OpenCV releases the GIL):
+        # keep it off the event loop so other requests stay in flight meanwhile.
+        messages = await asyncio.to_thread(self.messages, request, repair)
+        kwargs = {"model": self.model, "messages": messages,
                   "temperature": d.temperature, "max_tokens": d.max_tokens}
         if d.top_p is not None:
             kwargs["top_p"] = d.top_p

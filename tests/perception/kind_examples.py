@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 from acejax.perception import kinds as K
 
-from .conftest import solid
+from .helpers import solid
 
 Q = K.Task("question", "What colour is the sofa in the living room?",
            structured={"answer": "blue", "category": "attribute recognition"})

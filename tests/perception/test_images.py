@@ -1,11 +1,10 @@
+import cv2
 import numpy as np
 import pytest
 
 from acejax.perception.errors import RequestError
-from acejax.perception.images import (ImageRef, Overlay, draw_overlay, encode_jpeg, prompt_shape,
-                                      resize_for_prompt)
-
-import cv2
+from acejax.perception.images import (ImageRef, Overlay, draw_overlay, encode_jpeg,
+                                      prompt_shape, resize_for_prompt)
 
 
 def test_prompt_shape_keeps_aspect_with_long_side_360():

@@ -6,7 +6,7 @@ from acejax.config import PLACE_TYPES
 from acejax.perception import kinds as K
 from acejax.perception.errors import ReplyError, RequestError
 
-from .conftest import solid
+from .helpers import solid
 from .kind_examples import DESC, GOAL, Q, examples
 
 EX = examples()
@@ -94,7 +94,8 @@ def test_holistic_choice_of_an_absent_option_is_invalid():
         "index"] == -1
 
 
-@pytest.mark.parametrize("text", ["Your mark: 4", "4", "Your mark: 4\nreason: close", "your mark:4"])
+@pytest.mark.parametrize("text", ["Your mark: 4", "4", "Your mark: 4\nreason: close",
+                                  "your mark:4"])
 def test_llm_match_accepts_openeqa_mark_format(text):
     assert K.parse_reply("llm_match", text) == {"score": 4}
 

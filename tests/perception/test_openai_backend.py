@@ -13,8 +13,8 @@ from acejax.perception.images import ImageRef
 from acejax.perception.openai_backend import OpenAIBackend, OpenAISettings
 from acejax.perception.queue import VLMQueue
 
-from .chat_server import ChatServer, Drop, Reply, Status, user_text
-from .conftest import TEST_KEY, solid
+from .chat_server import Drop, Reply, Status
+from .helpers import TEST_KEY, solid
 from .kind_examples import GOAL, examples
 
 EX = examples()

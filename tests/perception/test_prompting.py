@@ -5,7 +5,7 @@ import pytest
 
 from acejax.perception import kinds as K
 from acejax.perception.backend import Decoding
-from acejax.perception.errors import PerceptionConfigError, RequestError
+from acejax.perception.errors import PerceptionConfigError
 from acejax.perception.prompting import PromptLibrary, parse_fragments
 
 from .kind_examples import examples

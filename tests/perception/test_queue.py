@@ -13,7 +13,7 @@ from acejax.perception.cache import ResponseCache
 from acejax.perception.errors import BackendError, BackendFatalError, PerceptionConfigError
 from acejax.perception.queue import VLMQueue
 
-from .conftest import solid
+from .helpers import solid
 
 GOAL = K.Task("object", "sofa", structured={"target": "sofa"})
 
