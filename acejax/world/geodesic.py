@@ -1,0 +1,146 @@
+"""Geodesic distance fields on the 8-connected navigable grid (pure JAX, batched).
+
+The metric is the 8-connected grid's: a move to an axis neighbour costs 1 cell, a diagonal move
+√2 cells, both endpoints must be free (navigable); distance is in metres (cells × ``cell_m``).
+Fields are exact for that metric: a path length is carried as the integer pair (a, b) — a axis
+moves, b diagonal moves — and the field is relaxed by min-plus sweeps over the 8 neighbours
+(Bellman–Ford, Jacobi order) inside a ``lax.while_loop`` until nothing changes. Comparisons use
+a + b·√2 in float32; only the final value is rounded, so errors do not accumulate along long
+paths.
+
+Written for one field ([nx, ny]) and ``jax.vmap``-ed for batches of source sets and/or scenes
+(:func:`distance_fields`); shapes are static, one compilation serves every scene of a grid size.
+Shortest paths are extracted by descending a field (:func:`descend`), also jit/vmap-able.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import partial
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+SQRT2 = math.sqrt(2.0)
+# (di, dj) of the 8 neighbours and their step costs in cells.
+OFFSETS = np.array([(di, dj) for di in (-1, 0, 1) for dj in (-1, 0, 1) if (di, dj) != (0, 0)], np.int32)
+DIAGONAL = np.abs(OFFSETS).sum(1) == 2
+STEP_CELLS = np.where(DIAGONAL, SQRT2, 1.0).astype(np.float32)
+_UNREACHED = 1 << 28  # axis-move count of cells not reached (a + b·√2 stays finite in f32)
+_SWEEPS_PER_CHECK = 4  # Jacobi sweeps between convergence checks
+
+
+def _neighbour(x: jnp.ndarray, di: int, dj: int, fill) -> jnp.ndarray:
+    """y[i, j] = x[i + di, j + dj] (``fill`` outside the grid)."""
+    nx, ny = x.shape
+    p = jnp.pad(x, 1, constant_values=fill)
+    return jax.lax.dynamic_slice(p, (1 + di, 1 + dj), (nx, ny))
+
+
+def _value(a: jnp.ndarray, b: jnp.ndarray) -> jnp.ndarray:
+    return a.astype(jnp.float32) + b.astype(jnp.float32) * jnp.float32(SQRT2)
+
+
+def _sweep(a, b, free):
+    """One Jacobi relaxation over the 8 neighbours: (a, b) ← best of itself and
+    neighbour + step, on free cells only."""
+    best_a, best_b = a, b
+    best_v = _value(a, b)
+    for (di, dj), diag in zip(OFFSETS.tolist(), DIAGONAL.tolist()):
+        na = _neighbour(a, di, dj, _UNREACHED) + (0 if diag else 1)
+        nb = _neighbour(b, di, dj, 0) + (1 if diag else 0)
+        nv = _value(na, nb)
+        better = free & (nv < best_v)
+        best_a = jnp.where(better, na, best_a)
+        best_b = jnp.where(better, nb, best_b)
+        best_v = jnp.where(better, nv, best_v)
+    return best_a, best_b
+
+
+def distance_field(free: jnp.ndarray, sources: jnp.ndarray, cell_m: float = 0.1,
+                   max_sweeps: int | None = None) -> jnp.ndarray:
+    """Geodesic distance (m) from the nearest source cell, for one grid.
+
+    free:    bool [nx, ny], the navigable cells.
+    sources: bool [nx, ny]; only free sources count.
+    Returns f32 [nx, ny]: metres along the 8-connected grid, 0 at sources, +inf where no source
+    is reachable (and on blocked cells). ``max_sweeps`` bounds the relaxation (default: enough
+    for any path on the grid, nx·ny); the loop stops as soon as a sweep changes nothing.
+    """
+    free = jnp.asarray(free, bool)
+    src = jnp.asarray(sources, bool) & free
+    nx, ny = free.shape
+    limit = int(max_sweeps if max_sweeps is not None else nx * ny)
+    a0 = jnp.where(src, 0, _UNREACHED).astype(jnp.int32)
+    b0 = jnp.zeros((nx, ny), jnp.int32)
+
+    def cond(carry):
+        _, _, changed, it = carry
+        return changed & (it < limit)
+
+    def body(carry):
+        a, b, _, it = carry
+        v_before = _value(a, b)
+        for _ in range(_SWEEPS_PER_CHECK):
+            a, b = _sweep(a, b, free)
+        return a, b, jnp.any(_value(a, b) < v_before), it + _SWEEPS_PER_CHECK
+
+    a, b, _, _ = jax.lax.while_loop(cond, body, (a0, b0, jnp.bool_(True), jnp.int32(0)))
+    reached = free & (a < _UNREACHED // 2)
+    return jnp.where(reached, _value(a, b) * jnp.float32(cell_m), jnp.inf)
+
+
+@partial(jax.jit, static_argnames=("cell_m", "max_sweeps"))
+def distance_fields(free: jnp.ndarray, sources: jnp.ndarray, cell_m: float = 0.1,
+                    max_sweeps: int | None = None) -> jnp.ndarray:
+    """Batched :func:`distance_field`: free [B, nx, ny] or [nx, ny] (shared by all), sources
+    [B, nx, ny] → f32 [B, nx, ny] metres. One program for all B (vmap); jit-compiled per grid
+    shape."""
+    free = jnp.asarray(free, bool)
+    sources = jnp.asarray(sources, bool)
+    if free.ndim == 2:
+        return jax.vmap(lambda s: distance_field(free, s, cell_m, max_sweeps))(sources)
+    return jax.vmap(lambda f, s: distance_field(f, s, cell_m, max_sweeps))(free, sources)
+
+
+def descend(dist: jnp.ndarray, start: jnp.ndarray, cell_m: float, max_len: int):
+    """Shortest path from ``start`` to the field's sources by steepest descent of ``dist``.
+
+    dist: f32 [nx, ny] from :func:`distance_field`; start: i32 [2]; max_len: static number of
+    path cells. Each move goes to the neighbour minimising dist(nb) + step — on an exact field
+    that neighbour lies on a shortest path, so the walk's length equals dist(start).
+    Returns (cells i32 [max_len, 2], valid bool [max_len], length f32 [] metres, reached bool []):
+    cells[0] = start; the path ends at the first source (dist 0) or when stuck (start
+    unreachable); entries after the end repeat the last cell with valid False.
+    """
+    nx, ny = dist.shape
+    offs = jnp.asarray(OFFSETS)
+    steps = jnp.asarray(STEP_CELLS) * jnp.float32(cell_m)
+
+    def step(carry, _):
+        c, length, done = carry
+        here = dist[c[0], c[1]]
+        nb = c[None, :] + offs
+        inside = (nb[:, 0] >= 0) & (nb[:, 0] < nx) & (nb[:, 1] >= 0) & (nb[:, 1] < ny)
+        d_nb = jnp.where(inside, dist[jnp.clip(nb[:, 0], 0, nx - 1), jnp.clip(nb[:, 1], 0, ny - 1)], jnp.inf)
+        k = jnp.argmin(d_nb + steps)  # ties: the first offset, so paths are deterministic
+        move = (~done) & jnp.isfinite(here) & (here > 0) & (d_nb[k] < here)
+        nxt = jnp.where(move, nb[k], c)
+        return (nxt, length + jnp.where(move, steps[k], 0.0), done | ~move), (nxt, move)
+
+    start = jnp.asarray(start, jnp.int32)
+    (last, length, _), (moved_cells, moved) = jax.lax.scan(
+        step, (start, jnp.float32(0.0), jnp.bool_(False)), None, length=max_len - 1)
+    cells = jnp.concatenate([start[None], moved_cells], 0)
+    valid = jnp.concatenate([jnp.ones((1,), bool), moved], 0)
+    return cells, valid, length, dist[last[0], last[1]] == 0
+
+
+def grid_sources(shape: tuple[int, int], cells) -> np.ndarray:
+    """Host helper: bool [nx, ny] mask with the given cells [N, 2] set (off-grid cells ignored)."""
+    m = np.zeros(shape, bool)
+    cells = np.asarray(cells, np.int64).reshape(-1, 2)
+    ok = (cells[:, 0] >= 0) & (cells[:, 0] < shape[0]) & (cells[:, 1] >= 0) & (cells[:, 1] < shape[1])
+    m[cells[ok, 0], cells[ok, 1]] = True
+    return m
