@@ -1,0 +1,46 @@
+import math
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from acejax.config import CameraConfig
+from acejax.render import camera
+from acejax.render.box import render_boxes
+from acejax.render.renderer import panorama_poses, render_panorama
+from acejax.render.types import pack_scenes
+
+from .scenes import POSES, two_rooms
+
+CAM = CameraConfig(width=24, height=20, views=4)
+
+
+def test_panorama_poses_spread_yaws_from_the_agent_yaw():
+    T = np.asarray(panorama_poses(jnp.asarray(POSES[:2]), CAM))
+    assert T.shape == (2, 4, 4, 4)
+    for b in range(2):
+        for v in range(4):
+            fwd = T[b, v, :3, 2]  # optical axis in the world
+            yaw = math.atan2(fwd[1], fwd[0])
+            want = POSES[b, 2] + v * math.pi / 2
+            assert abs(math.remainder(yaw - want, 2 * math.pi)) < 1e-5
+            assert math.degrees(math.asin(fwd[2])) == pytest.approx(CAM.tilt_deg, abs=1e-4)
+            np.testing.assert_allclose(T[b, v, :3, 3], [*POSES[b, :2], CAM.height_m], atol=1e-6)
+    yaw0 = np.asarray(panorama_poses(jnp.asarray(POSES[:2, :2]), CAM))[:, 0, :3, 2]
+    np.testing.assert_allclose(yaw0[:, 1], 0.0, atol=1e-7)  # [B, 2] poses face +x
+
+
+def test_render_panorama_is_the_renderer_at_the_panorama_poses():
+    scene = pack_scenes([two_rooms()])
+    obs = render_panorama(render_boxes, scene, jnp.asarray(POSES[:2]), CAM)
+    T = panorama_poses(jnp.asarray(POSES[:2]), CAM)
+    direct = render_boxes(scene, jnp.zeros(2, jnp.int32), T, camera.camera_intrinsics(CAM),
+                          CAM.width, CAM.height)
+    assert obs.depth.shape == (2, 4, 20, 24)
+    np.testing.assert_array_equal(obs.depth, direct.depth)
+    np.testing.assert_array_equal(obs.instance, direct.instance)
+    with pytest.raises(ValueError, match="scene_idx"):
+        render_panorama(render_boxes, pack_scenes([two_rooms(), two_rooms()]),
+                        jnp.asarray(POSES[:2]), CAM)
+    with pytest.raises(ValueError, match="poses_xy_yaw"):
+        render_panorama(render_boxes, scene, jnp.zeros((2, 4)), CAM)
