@@ -149,13 +149,37 @@ class MapConfig:
     min_frontier_cells: int = 10
     max_frontier_span_deg: float = 150.0
     reveal_distance_m: float = 3.5
+    # TSDF truncation (voxels; 5 as in the TSDF fusion 3D-Mem builds on) and weight cap.
+    truncation_voxels: float = 5.0
+    max_weight: int = 64
+    # Heights above the floor whose voxels coverage rays sample (Eq. 21).
+    coverage_band_m: tuple[float, float] = (0.0, 1.6)
+    # Capacity of the frontier-cell list per slot (cells beyond it are counted, not used).
+    max_frontier_cells: int = 2048
 
     def __post_init__(self) -> None:
         _check(self.voxel_m > 0, "voxel_m", self.voxel_m, "must be > 0")
         _check(self.z_max_m > self.z_min_m, "z_max_m", self.z_max_m, "must exceed z_min_m")
         _check(self.integration_range_m > 0, "integration_range_m", self.integration_range_m,
                "must be > 0")
-        _check(self.max_frontiers >= 1, "max_frontiers", self.max_frontiers, "must be >= 1")
+        _check(1 <= self.max_frontiers <= 127, "max_frontiers", self.max_frontiers,
+               "must be in [1, 127] (frontier labels are int8)")
+        _check(self.body_band_m[1] > self.body_band_m[0], "body_band_m", self.body_band_m,
+               "must be (low, high) with high > low")
+        _check(self.coverage_band_m[1] > self.coverage_band_m[0], "coverage_band_m",
+               self.coverage_band_m, "must be (low, high) with high > low")
+        _check(self.truncation_voxels > 0, "truncation_voxels", self.truncation_voxels,
+               "must be > 0")
+        _check(1 <= self.max_weight <= 255, "max_weight", self.max_weight,
+               "must be in [1, 255] (weights are uint8)")
+        _check(self.max_frontier_cells >= 1, "max_frontier_cells", self.max_frontier_cells,
+               "must be >= 1")
+        _check(self.min_frontier_cells >= 1, "min_frontier_cells", self.min_frontier_cells,
+               "must be >= 1")
+        _check(0 < self.max_frontier_span_deg <= 360, "max_frontier_span_deg",
+               self.max_frontier_span_deg, "must be in (0, 360]")
+        _check(self.reveal_distance_m > 0, "reveal_distance_m", self.reveal_distance_m,
+               "must be > 0")
 
     @property
     def grid_xy(self) -> int:

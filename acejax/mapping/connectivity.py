@@ -1,0 +1,155 @@
+"""Connected components on 2-D grids, with ``lax.while_loop`` and static shapes.
+
+- :func:`flood_fill`: the cells of a mask 4-connected to seed cells. Each round fills whole
+  straight runs of the mask (along rows, then columns) that touch the filled set, so the number
+  of rounds grows with the number of turns a path needs, not with its length. A run fill is a
+  log-depth prefix scan (Hillis–Steele doubling).
+- :func:`label_cell_list`: 8-connected components of a sorted list of cells (the frontier
+  cells, far fewer than the grid's), by min-label propagation with pointer jumping along the
+  list's adjacency, converging to each component's first cell.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+
+def _shift(x: jax.Array, step: int, axis: int, reverse: bool, fill) -> jax.Array:
+    """x moved by ``step`` along ``axis`` (towards higher indices unless reverse), ``fill`` in."""
+    n = x.shape[axis]
+    if step >= n:
+        return jnp.full(x.shape, fill, x.dtype)
+    pad_shape = list(x.shape)
+    pad_shape[axis] = step
+    pad = jnp.full(pad_shape, fill, x.dtype)
+    if reverse:
+        kept = jax.lax.slice_in_dim(x, step, n, axis=axis)
+        return jnp.concatenate([kept, pad], axis=axis)
+    kept = jax.lax.slice_in_dim(x, 0, n - step, axis=axis)
+    return jnp.concatenate([pad, kept], axis=axis)
+
+
+# Bit-packed rows: cell [i, j] is bit j % 32 of word [i, j // 32] (uint32), so a run fill along
+# j moves 32 cells per word operation and one along i moves whole words.
+_BITS = 32
+
+
+def pack_bits(mask: jax.Array) -> jax.Array:
+    """bool [nx, ny] → uint32 [nx, ceil(ny / 32)] (padding bits 0)."""
+    nx, ny = mask.shape
+    nw = -(-ny // _BITS)
+    m = jnp.pad(mask, ((0, 0), (0, nw * _BITS - ny))).reshape(nx, nw, _BITS)
+    weights = jnp.left_shift(jnp.uint32(1), jnp.arange(_BITS, dtype=jnp.uint32))
+    return jnp.sum(jnp.where(m, weights, jnp.uint32(0)), axis=-1, dtype=jnp.uint32)
+
+
+def unpack_bits(words: jax.Array, ny: int) -> jax.Array:
+    """uint32 [nx, nw] → bool [nx, ny]."""
+    nx, nw = words.shape
+    bits = (words[:, :, None] >> jnp.arange(_BITS, dtype=jnp.uint32)) & jnp.uint32(1)
+    return bits.reshape(nx, nw * _BITS)[:, :ny].astype(bool)
+
+
+def _shift_bits(x: jax.Array, k: int, reverse: bool) -> jax.Array:
+    """Packed rows moved by k cells along j (towards higher j unless reverse), zeros in."""
+    q, r = divmod(k, _BITS)
+    y = _shift(x, q, 1, reverse, 0) if q else x
+    if not r:
+        return y
+    z = _shift(x, q + 1, 1, reverse, 0)
+    if reverse:
+        return (y >> r) | (z << (_BITS - r))
+    return (y << r) | (z >> (_BITS - r))
+
+
+def _fill_levels(n: int) -> list[int]:
+    steps, k = [], 1
+    while k < n:
+        steps.append(k)
+        k *= 2
+    return steps
+
+
+def flood_fill(mask: jax.Array, seed: jax.Array) -> jax.Array:
+    """bool [nx, ny]: cells of ``mask`` 4-connected (through mask cells) to a ``seed`` cell.
+
+    Rounds of run fills along j then i until nothing changes. A run fill in one direction is a
+    doubling scan: at level l, ``reach`` takes the cells 2^l back when ``open_l`` (all of the
+    last 2^l cells lie in the mask) holds; the ``open_l`` depend only on the mask and are built
+    once.
+    """
+    nx, ny = mask.shape
+    F = pack_bits(mask)
+    shifts = {
+        "j+": lambda x, k: _shift_bits(x, k, False),
+        "j-": lambda x, k: _shift_bits(x, k, True),
+        "i+": lambda x, k: _shift(x, k, 0, False, 0),
+        "i-": lambda x, k: _shift(x, k, 0, True, 0),
+    }
+    levels = {"j": _fill_levels(ny), "i": _fill_levels(nx)}
+    opens = {}
+    for name, shift in shifts.items():
+        o, per_level = F, []
+        for k in levels[name[0]]:
+            per_level.append(o)
+            o = o & shift(o, k)
+        opens[name] = per_level
+
+    def run_fill(x, name):
+        shift = shifts[name]
+        for k, o in zip(levels[name[0]], opens[name]):
+            x = x | (o & shift(x, k))
+        return x
+
+    def body(state):
+        x, _ = state
+        y = run_fill(x, "j+") | run_fill(x, "j-")
+        y = run_fill(y, "i+") | run_fill(y, "i-")
+        return y, jnp.any(y != x)
+
+    S = pack_bits(seed & mask)
+    out, _ = jax.lax.while_loop(lambda s: s[1], body, (S, jnp.any(S != 0)))
+    return unpack_bits(out, ny)
+
+
+def label_cell_list(idx: jax.Array, used: jax.Array, shape: tuple[int, int]) -> jax.Array:
+    """8-connected components of a list of cells.
+
+    idx: i32 [P] flat cell indices (i·ny + j), ascending over the ``used`` entries, which come
+    first (unused entries hold values ≥ nx·ny). Returns i32 [P]: for used entries, the list
+    position of the first (smallest-index) cell of their component among the listed cells;
+    P for unused entries. Neighbours are found by binary search in the sorted list; labels
+    then propagate along the list's adjacency by min-label hooking with pointer jumping.
+    """
+    nx, ny = shape
+    P = idx.shape[0]
+    ci, cj = idx // ny, idx % ny
+    pos = jnp.arange(P, dtype=jnp.int32)
+    nbrs = []
+    for di in (-1, 0, 1):
+        for dj in (-1, 0, 1):
+            if di == 0 and dj == 0:
+                continue
+            a, b = ci + di, cj + dj
+            inside = (a >= 0) & (a < nx) & (b >= 0) & (b < ny)
+            want = a * ny + b
+            k = jnp.minimum(jnp.searchsorted(idx, want).astype(jnp.int32), P - 1)
+            hit = used & inside & (idx[k] == want) & used[k]
+            nbrs.append(jnp.where(hit, k, pos))  # no neighbour: point at itself
+    nbrs = jnp.stack(nbrs)  # [8, P]
+    labels = jnp.where(used, pos, P)
+
+    def body(state):
+        lab, _ = state
+        new = jnp.minimum(lab, jnp.min(lab[nbrs], axis=0))
+        safe = jnp.minimum(new, P - 1)
+        new = jnp.where(used, jnp.minimum(new, lab[safe]), P)
+        safe = jnp.minimum(new, P - 1)
+        new = jnp.where(used, new[safe], P)
+        return new, jnp.any(new != lab)
+
+    out, _ = jax.lax.while_loop(lambda st: st[1], body, (labels, jnp.any(used)))
+    return out
+
+

@@ -1,0 +1,266 @@
+"""Frontier extraction (Eq. 2) with the per-frontier quantities ACE reads, and κ (Eq. 22).
+
+Rules, for one slot (the NumPy reference in :mod:`acejax.mapping.reference` spells the same
+rules out one component at a time):
+
+1. Frontier cells: island cells with an unexplored 8-neighbour (Eq. 2; cells outside the grid
+   count as explored). At most ``max_frontier_cells`` of them, the first in flat order (i·ny+j),
+   are used; the rest are counted in ``cell_overflow`` and ignored.
+2. Components: 8-connected groups of the used frontier cells.
+3. Angular split: seen from the agent, a component's cells subtend the smallest arc containing
+   their bearings (2π minus the largest cyclic gap between sorted bearings; the first largest
+   gap in sorted order). An arc wider than ``max_frontier_span_deg`` is cut into
+   n = ⌈span / max_span⌉ equal sub-arcs, each cell going to the sub-arc of its bearing.
+4. Pieces with fewer than ``min_frontier_cells`` cells are dropped; the M largest are kept
+   (ties: earlier component by smallest flat index, then earlier sub-arc); the number of valid
+   pieces beyond M is ``overflow``.
+5. Per frontier: centroid f (mean cell centre); outward direction d, the normalised sum over
+   its cells of the unit offsets towards their unexplored 8-neighbours (if that vanishes, the
+   direction from the agent to f); the reveal mask m(F): unexplored cells whose centre lies
+   within the reveal distance of f and strictly on the side d faces ((c − f)·d > 0), held as a
+   (2h+1)² window whose lower corner is ``reveal_origin``; κ = |m(F) ∩ C_t| / (|m(F)| + ε)
+   (Eq. 22); and the navigation target, the island cell of the reveal window nearest to f
+   (ties: smallest flat index), or if the window holds none, the frontier's own cell nearest f.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import jax
+import jax.numpy as jnp
+
+from acejax.mapping.connectivity import label_cell_list
+from acejax.mapping.projection import window_start
+from acejax.mapping.state import MapState
+
+KAPPA_EPS = 1e-6  # ε of Eq. 22
+_INV_SQRT2 = float(1.0 / math.sqrt(2.0))
+
+# The 8 neighbour offsets (di, dj) and their unit vectors.
+_OFFSETS = tuple((di, dj) for di in (-1, 0, 1) for dj in (-1, 0, 1) if (di, dj) != (0, 0))
+
+
+@jax.tree_util.register_dataclass
+@dataclass(frozen=True)
+class Frontiers:
+    """Up to M frontiers of one slot (a leading axis B for a batch). Cells [i, j] of the map.
+
+    valid:        bool [M]
+    size:         i32 [M]        cells in the frontier
+    centroid:     f32 [M, 2]     f, world xy (m)
+    direction:    f32 [M, 2]     d, unit, towards the unexplored side
+    cell_label:   i8 [nx, ny]    frontier index of each cell, −1 for none (the cell masks)
+    reveal_origin: i32 [M, 2]    lower corner cell of the reveal window
+    reveal_mask:  bool [M, R, R] m(F) inside the window (R = 2·⌈reveal/voxel⌉ + 3)
+    kappa:        f32 [M]        κ (Eq. 22); 0 for invalid frontiers
+    target_cell:  i32 [M, 2]     navigable island cell nearest f
+    target_xy:    f32 [M, 2]     its centre, world xy (m)
+    count:        i32 []         number of valid frontiers
+    overflow:     i32 []         valid frontiers beyond M (dropped, smallest first)
+    cell_overflow: i32 []        frontier cells beyond the cell capacity (ignored)
+    """
+
+    valid: jax.Array
+    size: jax.Array
+    centroid: jax.Array
+    direction: jax.Array
+    cell_label: jax.Array
+    reveal_origin: jax.Array
+    reveal_mask: jax.Array
+    kappa: jax.Array
+    target_cell: jax.Array
+    target_xy: jax.Array
+    count: jax.Array
+    overflow: jax.Array
+    cell_overflow: jax.Array
+
+    def mask(self, k: int) -> jax.Array:
+        """bool [nx, ny]: the cells of frontier k (one slot)."""
+        return self.cell_label == k
+
+
+def frontier_cells(explored: jax.Array, island: jax.Array):
+    """Eq. 2 on the 2-D map: (frontier bool [nx, ny], axial i32 [nx, ny, 2], diagonal i32
+    [nx, ny, 2]).
+
+    A cell's outward vector (i, j order) is the sum of unit offsets towards its unexplored
+    8-neighbours, kept exact as axial + diagonal/√2 with integer axial and diagonal parts.
+    """
+    nx, ny = explored.shape
+    unexplored = jnp.pad(~explored, 1, constant_values=False)
+    any_unexp = jnp.zeros((nx, ny), bool)
+    axial = [jnp.zeros((nx, ny), jnp.int32), jnp.zeros((nx, ny), jnp.int32)]
+    diag = [jnp.zeros((nx, ny), jnp.int32), jnp.zeros((nx, ny), jnp.int32)]
+    for di, dj in _OFFSETS:
+        nb = unexplored[1 + di:1 + di + nx, 1 + dj:1 + dj + ny]
+        any_unexp = any_unexp | nb
+        part = diag if di and dj else axial
+        part[0] = part[0] + jnp.where(nb, di, 0)
+        part[1] = part[1] + jnp.where(nb, dj, 0)
+    return island & any_unexp, jnp.stack(axial, -1), jnp.stack(diag, -1)
+
+
+def _segment_sum(x, seg, n):
+    return jax.ops.segment_sum(x, seg, num_segments=n)
+
+
+def frontiers(map_: MapState, agent_pose: jax.Array) -> Frontiers:
+    """Frontiers of one slot. agent_pose: f32 [3] (x m, y m, yaw rad); yaw is unused."""
+    spec = map_.spec
+    nx, ny, _ = spec.shape
+    s = spec.voxel_m
+    P = spec.max_frontier_cells
+    M = spec.max_frontiers
+    n_pieces = int(math.ceil(360.0 / spec.max_frontier_span_deg - 1e-9))
+    max_span = math.radians(spec.max_frontier_span_deg)
+    two_pi = jnp.float32(2.0 * math.pi)
+    agent_xy = jnp.asarray(agent_pose, jnp.float32)[:2]
+    origin = map_.origin[:2]
+
+    fmask, axial, diag = frontier_cells(map_.explored, map_.island)
+    n_cells = jnp.sum(fmask, dtype=jnp.int32)
+    cell_overflow = jnp.maximum(n_cells - P, 0)
+
+    # 1. the frontier-cell list, in flat order
+    # (unused entries hold nx·ny, past every cell, so the list stays sorted for searchsorted)
+    idx = jnp.nonzero(fmask.reshape(-1), size=P, fill_value=nx * ny)[0].astype(jnp.int32)
+    used = jnp.arange(P) < jnp.minimum(n_cells, P)
+    idx_c = jnp.minimum(idx, nx * ny - 1)
+    ci = idx_c // ny
+    cj = idx_c % ny
+    # 2. components of the listed cells, ranked by their first (smallest flat index) cell
+    root = label_cell_list(idx, used, (nx, ny))
+    is_root = used & (root == jnp.arange(P))
+    rank = jnp.cumsum(is_root.astype(jnp.int32)) - 1
+    comp = jnp.where(used, rank[jnp.minimum(root, P - 1)], P)
+
+    # 3. bearings from the agent, sorted within each component
+    centre = origin + (jnp.stack([ci, cj], -1).astype(jnp.float32) + 0.5) * s
+    rel = centre - agent_xy
+    theta = jnp.arctan2(rel[:, 1], rel[:, 0])
+    order = jnp.lexsort((theta, comp))
+    comp_s, th_s = comp[order], theta[order]
+    pos = jnp.arange(P)
+    first = jnp.searchsorted(comp_s, comp_s, side="left")
+    last = jnp.searchsorted(comp_s, comp_s, side="right") - 1
+    nxt = jnp.minimum(pos + 1, P - 1)
+    gap = jnp.where(pos == last, th_s[first] + two_pi - th_s, th_s[nxt] - th_s)
+    seg = jnp.minimum(comp_s, P)  # unused entries go to segment P (dropped below)
+    big_gap = jax.ops.segment_max(gap, seg, num_segments=P + 1)
+    at_max = gap == big_gap[seg]
+    k_star = jax.ops.segment_min(jnp.where(at_max, pos, P), seg, num_segments=P + 1)[seg]
+    arc_start = th_s[jnp.where(k_star == last, first, jnp.minimum(k_star + 1, P - 1))]
+    span = two_pi - big_gap[seg]
+    pieces = jnp.where(span > max_span, jnp.ceil(span / max_span), 1.0)
+    pieces = jnp.clip(pieces, 1.0, float(n_pieces))
+    offset = jnp.mod(th_s - arc_start, two_pi)
+    piece = jnp.floor(offset / jnp.maximum(span / pieces, 1e-12))
+    piece = jnp.clip(piece, 0.0, pieces - 1.0).astype(jnp.int32)
+
+    # 4. candidates (component, sub-arc), keep the M largest with at least min cells
+    used_s = used[order]
+    n_cand = P * n_pieces
+    cand = jnp.where(used_s, comp_s * n_pieces + piece, n_cand)
+    counts = _segment_sum(jnp.ones(P, jnp.int32), cand, n_cand + 1)[:n_cand]
+    ok = counts >= spec.min_frontier_cells
+    key = jnp.where(ok, counts * n_cand + (n_cand - 1 - jnp.arange(n_cand)), -1)
+    top_key, top_cand = jax.lax.top_k(key, M)
+    valid = top_key >= 0
+    overflow = jnp.maximum(jnp.sum(ok, dtype=jnp.int32) - M, 0)
+    slot_of_cand = jnp.full(n_cand + 1, M, jnp.int32).at[jnp.where(valid, top_cand, n_cand)].set(
+        jnp.arange(M, dtype=jnp.int32))
+    slot = slot_of_cand[cand]  # M = not kept
+
+    # 5. per-frontier quantities, in cell units from exact integer sums (so that ties between
+    # equidistant cells and cells on the half-plane's edge are true ties)
+    ci_s, cj_s = ci[order], cj[order]
+    ij_s = jnp.stack([ci_s, cj_s], -1)
+    size = _segment_sum(jnp.ones(P, jnp.int32), slot, M + 1)[:M]
+    mean_ij = (_segment_sum(ij_s, slot, M + 1)[:M].astype(jnp.float32)
+               / jnp.maximum(size, 1).astype(jnp.float32)[:, None])
+    fc = mean_ij + 0.5  # f in cell units
+    f = origin + fc * s
+    out = (_segment_sum(axial[ci_s, cj_s], slot, M + 1)[:M].astype(jnp.float32)
+           + _segment_sum(diag[ci_s, cj_s], slot, M + 1)[:M].astype(jnp.float32) * _INV_SQRT2)
+    norm = jnp.sqrt(jnp.sum(out * out, axis=-1, keepdims=True))
+    to_f = f - agent_xy
+    to_f_norm = jnp.sqrt(jnp.sum(to_f * to_f, axis=-1, keepdims=True))
+    fallback = jnp.where(to_f_norm > 1e-6, to_f / jnp.maximum(to_f_norm, 1e-12),
+                         jnp.array([1.0, 0.0], jnp.float32))
+    d = jnp.where(norm > 1e-6, out / jnp.maximum(norm, 1e-12), fallback)
+
+    cell_label = jnp.full((nx, ny), -1, jnp.int8).at[
+        jnp.where(slot < M, ci_s, nx), cj_s].set(slot.astype(jnp.int8), mode="drop")
+
+    h = spec.reveal_half
+    wx, wy = spec.window(h)
+    f_cell = jnp.floor(fc).astype(jnp.int32)
+    w_start = jax.vmap(lambda c: window_start(c, h, (wx, wy), (nx, ny)))(f_cell)
+    reveal_r = spec.reveal_distance_m
+
+    def per_frontier(start, fck, dk):
+        sl = lambda a: jax.lax.dynamic_slice(a, (start[0], start[1]), (wx, wy))
+        unexp = ~sl(map_.explored)
+        cov = sl(map_.coverage)
+        isl = sl(map_.island)
+        # cell-centre offsets from f, in cells
+        oi = ((start[0] + jnp.arange(wx)).astype(jnp.float32) + 0.5 - fck[0])[:, None]
+        oj = ((start[1] + jnp.arange(wy)).astype(jnp.float32) + 0.5 - fck[1])[None, :]
+        d2 = oi * oi + oj * oj
+        rc = reveal_r / s
+        m = unexp & (d2 <= rc * rc) & (oi * dk[0] + oj * dk[1] > 0)
+        n_m = jnp.sum(m, dtype=jnp.int32)
+        kappa = jnp.sum(m & cov, dtype=jnp.int32).astype(jnp.float32) / (n_m + KAPPA_EPS)  # Eq. 22
+        dd = jnp.where(isl, d2, jnp.inf).reshape(-1)
+        best = jnp.argmin(dd)  # first minimum = smallest flat index
+        found = jnp.isfinite(dd[best])
+        tgt = start + jnp.stack([best // wy, best % wy]).astype(jnp.int32)
+        return m, kappa, tgt, found
+
+    masks, kappa, tgt, found = jax.vmap(per_frontier)(w_start, fc, d)
+
+    # fallback target: the frontier's own cell nearest f (ties: smallest flat index)
+    own = slot[None, :] == jnp.arange(M)[:, None]  # [M, P]
+    oi = (ci_s.astype(jnp.float32) + 0.5)[None, :] - fc[:, :1]
+    oj = (cj_s.astype(jnp.float32) + 0.5)[None, :] - fc[:, 1:]
+    d2own = jnp.where(own, oi * oi + oj * oj, jnp.inf)
+    dmin = jnp.min(d2own, axis=1, keepdims=True)
+    flat_s = idx[order]
+    pick = jnp.argmin(jnp.where(own & (d2own == dmin), flat_s[None, :], jnp.iinfo(jnp.int32).max),
+                      axis=1)
+    own_tgt = jnp.stack([ci_s[pick], cj_s[pick]], -1)
+    target = jnp.where(found[:, None], tgt, own_tgt)
+
+    vm = valid[:, None]
+    return Frontiers(
+        valid=valid,
+        size=jnp.where(valid, size, 0),
+        centroid=jnp.where(vm, f, 0.0),
+        direction=jnp.where(vm, d, 0.0),
+        cell_label=cell_label,
+        reveal_origin=jnp.where(vm, w_start, 0),
+        reveal_mask=masks & valid[:, None, None],
+        kappa=jnp.where(valid, kappa, 0.0),
+        target_cell=jnp.where(vm, target, 0),
+        target_xy=jnp.where(vm, origin + (target.astype(jnp.float32) + 0.5) * s, 0.0),
+        count=jnp.sum(valid, dtype=jnp.int32),
+        overflow=overflow,
+        cell_overflow=cell_overflow,
+    )
+
+
+def kappa(reveal_mask: jax.Array, reveal_origin: jax.Array, coverage: jax.Array) -> jax.Array:
+    """Eq. 22 against any coverage map: κ f32 [M] = |m(F) ∩ C| / (|m(F)| + ε).
+
+    reveal_mask bool [M, R, R], reveal_origin i32 [M, 2], coverage bool [nx, ny] (one slot).
+    """
+    R = reveal_mask.shape[1:]
+
+    def one(m, o):
+        cov = jax.lax.dynamic_slice(coverage, (o[0], o[1]), R)
+        n = jnp.sum(m, dtype=jnp.int32)
+        return jnp.sum(m & cov, dtype=jnp.int32).astype(jnp.float32) / (n + KAPPA_EPS)
+
+    return jax.vmap(one)(reveal_mask, reveal_origin)
