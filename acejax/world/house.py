@@ -270,14 +270,16 @@ def _assign_types(rng, rects, adj, fixed):
         types[max(cand or free(), key=lambda i: area[i])] = "bedroom"
     has_dining = False
     for i in sorted(free(), key=lambda i: area[i]):
-        opts = {"bedroom": 0.4, "office": 0.2, "bathroom": 0.08}
+        n_office = types.count("office")
+        opts = {"bedroom": 0.45, "office": 0.25 * 0.35 ** n_office, "bathroom": 0.08}
         if area[i] < 6.5 or short[i] < 2.0:
-            opts = {"closet": 0.6, "bathroom": 0.3, "office": 0.1} if area[i] >= 3.2 else {"closet": 1.0}
+            opts = {"closet": 0.6, "bathroom": 0.3, "office": 0.1 * 0.35 ** n_office} if area[i] >= 3.2 else \
+                {"closet": 1.0}
         if not has_dining and area[i] >= 9.0 and short[i] >= 2.7:
-            opts["dining room"] = 0.3
-        if short[i] < 2.4:
+            opts["dining room"] = 0.35
+        if short[i] < 2.2:
             opts.pop("bedroom", None)
-            opts.setdefault("office", 0.2)
+            opts.setdefault("office", 0.1)
         if aspect[i] >= 2.4 and short[i] <= 2.2:
             opts["hallway"] = 0.6
         names = list(opts)
@@ -387,7 +389,8 @@ def _choose_doors(rng, p, rects, types, adj):
         ta, tb = types[e[0]], types[e[1]]
         in_tree = e in tree
         if not in_tree:
-            if {ta, tb} & {"closet", "bathroom"} or rng.random() >= p.extra_door_prob:
+            hub_pair = {ta, tb} & {"hallway", "living room", "kitchen", "dining room"}
+            if {ta, tb} & {"closet", "bathroom"} or not hub_pair or rng.random() >= p.extra_door_prob:
                 continue
         wide = ta in open_plan and tb in open_plan and ta != tb and rng.random() < 0.55
         if wide and u1 - u0 >= 1.3:
@@ -708,10 +711,12 @@ class _RoomCtx:
         self.objects: list[int] = []
         self.supports: list[dict] = []
         self.failures = 0
-        # doorway keep-outs, 1 m deep on this room's side
+        self.house_has_dining = False
+        # doorway keep-outs on this room's side: 0.85 m deep, and past the tip of a door leaf
         for s in "SNWE":
             for g0, g1 in self.gaps[s]:
-                self.keepouts.append((self._strip(s, g0 - 0.1, g1 + 0.1, 0.0, 1.0), -1.0))
+                depth = max(0.85, g1 - g0 + 0.08) if g1 - g0 <= p.door_width_m + 1e-6 else 0.85
+                self.keepouts.append((self._strip(s, g0 - 0.1, g1 + 0.1, 0.0, depth), -1.0))
         self._init_passability(doors)
 
     # passability: furniture must leave every doorway of the room connected ------------------
@@ -987,7 +992,10 @@ def _furnish_room(ctx: _RoomCtx, p: HouseParams):
     if typ == "bathroom":
         _bathroom(ctx, dens)
         handled |= {"toilet", "sink", "bathtub", "shower"}
-    if rng.random() < prior("dining table"):
+    p_dining = prior("dining table")
+    if typ == "living room" and not ctx.house_has_dining and ctx.room.area_m2 >= 22.0:
+        p_dining = 0.75 * dens  # an open-plan dining corner
+    if rng.random() < p_dining:
         _dining_group(ctx)
     handled.add("dining table")
     if rng.random() < prior("desk"):
@@ -1453,6 +1461,7 @@ def generate_house(seed: int, params: HouseParams | None = None) -> House:
     ctxs = []
     for room, info in zip(rooms, side_info):
         ctx = _RoomCtx(rng, p, scene, room, info, doors, rects)
+        ctx.house_has_dining = "dining room" in types
         _furnish_room(ctx, p)
         ctxs.append(ctx)
     t = p.wall_thickness_m
