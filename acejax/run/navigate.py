@@ -2,8 +2,8 @@
 
 The agent moves towards a target cell by descending a geodesic distance field computed on the
 scene's navigable grid (acejax.world.geodesic), up to ``step_length_m`` of path per decision
-step (paper protocol: 1.0 m). Each move goes to the 8-neighbour with the smallest distance, so
-the walked path is a shortest path of the 8-connected grid. Pure JAX, one slot; vmap for B.
+step (paper protocol: 1.0 m); the walked path is a shortest path of the 8-connected grid.
+Pure JAX, one slot; vmap for B.
 """
 
 from __future__ import annotations
@@ -13,39 +13,29 @@ import math
 import jax
 import jax.numpy as jnp
 
-_OFFS = jnp.array([(di, dj) for di in (-1, 0, 1) for dj in (-1, 0, 1) if (di, dj) != (0, 0)],
-                  jnp.int32)
-_COST = jnp.sqrt(jnp.sum(_OFFS.astype(jnp.float32) ** 2, -1))  # 1 or √2 cells
+from acejax.world.geodesic import descend
 
 
 def walk(dist: jax.Array, cell: jax.Array, cell_m: float, step_length_m: jax.Array,
          max_moves: int) -> tuple[jax.Array, jax.Array]:
-    """Descend ``dist`` from ``cell`` for at most ``step_length_m`` of path.
+    """Walk the shortest path down ``dist`` from ``cell`` for at most ``step_length_m``.
 
-    dist: f32 [nx, ny] geodesic distance (m) to the target set, +inf where unreachable.
-    cell: i32 [2] start cell. step_length_m: [] metres. max_moves: static bound on moves
-    (≥ step_length / cell_m). Returns (end cell i32 [2], path length f32 [] metres). The agent
-    stops early at the target (dist 0), at a local minimum, or when the next move would exceed
-    the step length.
+    dist: f32 [nx, ny] geodesic distance (m) to the target set, +inf where unreachable
+    (acejax.world.geodesic.distance_field). cell: i32 [2] start cell. step_length_m: [] metres.
+    max_moves: static bound on moves (:func:`max_moves_for`). Returns (end cell i32 [2], path
+    length f32 [] metres): the last cell of the shortest path whose path length fits the step;
+    the agent stays put at the target or where the target is unreachable.
     """
-    nx, ny = dist.shape
-
-    def body(_, carry):
-        c, walked = carry
-        nb = c[None, :] + _OFFS
-        inside = (nb[:, 0] >= 0) & (nb[:, 0] < nx) & (nb[:, 1] >= 0) & (nb[:, 1] < ny)
-        d_nb = jnp.where(inside, dist[jnp.clip(nb[:, 0], 0, nx - 1), jnp.clip(nb[:, 1], 0, ny - 1)],
-                         jnp.inf)
-        k = jnp.argmin(d_nb)  # ties: the first offset, so the walk is deterministic
-        step = _COST[k] * cell_m
-        ok = (d_nb[k] < dist[c[0], c[1]]) & (walked + step <= step_length_m + 1e-6)
-        return jnp.where(ok, nb[k], c), walked + jnp.where(ok, step, 0.0)
-
-    return jax.lax.fori_loop(0, max_moves, body, (cell.astype(jnp.int32), jnp.float32(0.0)))
+    cells, valid, _, _ = descend(dist, cell, cell_m, max_moves + 1)
+    seg = jnp.linalg.norm((cells[1:] - cells[:-1]).astype(jnp.float32), axis=-1) * cell_m
+    walked = jnp.concatenate([jnp.zeros((1,), jnp.float32), jnp.cumsum(seg)])
+    fits = valid & (walked <= step_length_m + 1e-6)
+    last = jnp.max(jnp.where(fits, jnp.arange(cells.shape[0]), 0))
+    return cells[last], walked[last]
 
 
 def max_moves_for(step_length_m: float, cell_m: float) -> int:
-    """Static move bound: axis-aligned moves are the shortest, so this many always suffice."""
+    """Static move bound: every move is at least one cell long, so this many always suffice."""
     return int(math.ceil(step_length_m / cell_m + 1e-6))
 
 

@@ -3,27 +3,15 @@ import math
 import jax
 import jax.numpy as jnp
 import numpy as np
-from scipy.sparse import csgraph, lil_matrix
 
 from acejax.run.navigate import heading, max_moves_for, walk
+from acejax.world.geodesic import distance_field
 
 
 def _field(free: np.ndarray, target: tuple[int, int], cell_m: float) -> np.ndarray:
-    """Plain Dijkstra on the 8-connected grid (the reference the world geodesic also uses)."""
-    nx, ny = free.shape
-    idx = np.arange(nx * ny).reshape(nx, ny)
-    g = lil_matrix((nx * ny, nx * ny))
-    for i in range(nx):
-        for j in range(ny):
-            if not free[i, j]:
-                continue
-            for di in (-1, 0, 1):
-                for dj in (-1, 0, 1):
-                    a, b = i + di, j + dj
-                    if (di or dj) and 0 <= a < nx and 0 <= b < ny and free[a, b]:
-                        g[idx[i, j], idx[a, b]] = math.hypot(di, dj) * cell_m
-    d = csgraph.dijkstra(g.tocsr(), indices=idx[target])
-    return d.reshape(nx, ny)
+    sources = np.zeros_like(free)
+    sources[target] = True
+    return np.asarray(distance_field(jnp.asarray(free), jnp.asarray(sources), cell_m))
 
 
 def test_walk_follows_shortest_path_up_to_step_length():
