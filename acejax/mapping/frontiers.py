@@ -16,11 +16,13 @@ rules out one component at a time):
    pieces beyond M is ``overflow``.
 5. Per frontier: centroid f (mean cell centre); outward direction d, the normalised sum over
    its cells of the unit offsets towards their unexplored 8-neighbours (if that vanishes, the
-   direction from the agent to f); the reveal mask m(F): unexplored cells whose centre lies
-   within the reveal distance of f and strictly on the side d faces ((c − f)·d > 0), held as a
-   (2h+1)² window whose lower corner is ``reveal_origin``; κ = |m(F) ∩ C_t| / (|m(F)| + ε)
-   (Eq. 22); and the navigation target, the island cell of the reveal window nearest to f
-   (ties: smallest flat index), or if the window holds none, the frontier's own cell nearest f.
+   direction from the agent to f). Distances below are integer cell offsets from the cell
+   holding f, so they and their ties are exact: the reveal mask m(F) holds the unexplored
+   cells within the reveal distance whose offset o lies on the side d faces (o·d > 10⁻⁴ cell),
+   kept as a (2h+1)² window whose lower corner is ``reveal_origin``;
+   κ = |m(F) ∩ C_t| / (|m(F)| + ε) (Eq. 22); the navigation target is the island cell of that
+   window nearest f's cell (ties: smallest flat index) or, if the window holds none, the
+   frontier's own cell nearest it.
 """
 
 from __future__ import annotations
@@ -36,6 +38,10 @@ from acejax.mapping.projection import window_start
 from acejax.mapping.state import MapState
 
 KAPPA_EPS = 1e-6  # ε of Eq. 22
+# (c − f)·d must exceed this many cells for c to lie on the side d faces: offsets on the line
+# through f normal to d (exactly 0, or rounding noise around it) are on neither side
+HALF_PLANE_TOL = 1e-4
+_NO_CELL = jnp.iinfo(jnp.int32).max
 _INV_SQRT2 = float(1.0 / math.sqrt(2.0))
 
 # The 8 neighbour offsets (di, dj) and their unit vectors.
@@ -170,7 +176,7 @@ def frontiers(map_: MapState, agent_pose: jax.Array) -> Frontiers:
     valid = top_key >= 0
     overflow = jnp.maximum(jnp.sum(ok, dtype=jnp.int32) - M, 0)
     slot_of_cand = jnp.full(n_cand + 1, M, jnp.int32).at[jnp.where(valid, top_cand, n_cand)].set(
-        jnp.arange(M, dtype=jnp.int32))
+        jnp.where(valid, jnp.arange(M, dtype=jnp.int32), M))  # the dummy entry stays M
     slot = slot_of_cand[cand]  # M = not kept
 
     # 5. per-frontier quantities, in cell units from exact integer sums (so that ties between
@@ -198,38 +204,36 @@ def frontiers(map_: MapState, agent_pose: jax.Array) -> Frontiers:
     wx, wy = spec.window(h)
     f_cell = jnp.floor(fc).astype(jnp.int32)
     w_start = jax.vmap(lambda c: window_start(c, h, (wx, wy), (nx, ny)))(f_cell)
-    reveal_r = spec.reveal_distance_m
+    reveal2 = int(math.floor((spec.reveal_distance_m / s) ** 2 + 1e-6))  # squared cells
 
-    def per_frontier(start, fck, dk):
+    def per_frontier(start, fcell, dk):
         sl = lambda a: jax.lax.dynamic_slice(a, (start[0], start[1]), (wx, wy))
         unexp = ~sl(map_.explored)
         cov = sl(map_.coverage)
         isl = sl(map_.island)
-        # cell-centre offsets from f, in cells
-        oi = ((start[0] + jnp.arange(wx)).astype(jnp.float32) + 0.5 - fck[0])[:, None]
-        oj = ((start[1] + jnp.arange(wy)).astype(jnp.float32) + 0.5 - fck[1])[None, :]
+        # integer offsets from the cell holding f: exact distances, exact ties
+        oi = (start[0] + jnp.arange(wx) - fcell[0])[:, None]
+        oj = (start[1] + jnp.arange(wy) - fcell[1])[None, :]
         d2 = oi * oi + oj * oj
-        rc = reveal_r / s
-        m = unexp & (d2 <= rc * rc) & (oi * dk[0] + oj * dk[1] > 0)
+        ahead = oi.astype(jnp.float32) * dk[0] + oj.astype(jnp.float32) * dk[1]
+        m = unexp & (d2 <= reveal2) & (ahead > HALF_PLANE_TOL)
         n_m = jnp.sum(m, dtype=jnp.int32)
         kappa = jnp.sum(m & cov, dtype=jnp.int32).astype(jnp.float32) / (n_m + KAPPA_EPS)  # Eq. 22
-        dd = jnp.where(isl, d2, jnp.inf).reshape(-1)
+        dd = jnp.where(isl, d2, _NO_CELL).reshape(-1)
         best = jnp.argmin(dd)  # first minimum = smallest flat index
-        found = jnp.isfinite(dd[best])
+        found = dd[best] < _NO_CELL
         tgt = start + jnp.stack([best // wy, best % wy]).astype(jnp.int32)
         return m, kappa, tgt, found
 
-    masks, kappa, tgt, found = jax.vmap(per_frontier)(w_start, fc, d)
+    masks, kappa, tgt, found = jax.vmap(per_frontier)(w_start, f_cell, d)
 
-    # fallback target: the frontier's own cell nearest f (ties: smallest flat index)
+    # fallback target: the frontier's own cell nearest f's cell (ties: smallest flat index)
     own = slot[None, :] == jnp.arange(M)[:, None]  # [M, P]
-    oi = (ci_s.astype(jnp.float32) + 0.5)[None, :] - fc[:, :1]
-    oj = (cj_s.astype(jnp.float32) + 0.5)[None, :] - fc[:, 1:]
-    d2own = jnp.where(own, oi * oi + oj * oj, jnp.inf)
-    dmin = jnp.min(d2own, axis=1, keepdims=True)
+    oi = ci_s[None, :] - f_cell[:, :1]
+    oj = cj_s[None, :] - f_cell[:, 1:]
     flat_s = idx[order]
-    pick = jnp.argmin(jnp.where(own & (d2own == dmin), flat_s[None, :], jnp.iinfo(jnp.int32).max),
-                      axis=1)
+    key = jnp.where(own, (oi * oi + oj * oj) * (nx * ny) + flat_s[None, :], _NO_CELL)
+    pick = jnp.argmin(key, axis=1)
     own_tgt = jnp.stack([ci_s[pick], cj_s[pick]], -1)
     target = jnp.where(found[:, None], tgt, own_tgt)
 

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from acejax.mapping.frontiers import KAPPA_EPS
+from acejax.mapping.frontiers import HALF_PLANE_TOL, KAPPA_EPS
 from acejax.mapping.state import TSDF_SCALE, MapSpec, MapState
 
 
@@ -222,19 +222,22 @@ class RefFrontier:
     target_cell: np.ndarray
 
 
-def split_by_bearing(bearings: np.ndarray, max_span_rad: float) -> np.ndarray:
-    """Sub-arc index of each bearing (rule 3 of :mod:`acejax.mapping.frontiers`)."""
-    two_pi = 2.0 * math.pi
-    order = np.argsort(bearings, kind="stable")
-    th = bearings[order]
-    gaps = np.append(np.diff(th), th[0] + two_pi - th[-1])
-    k = int(np.argmax(gaps))
+def split_by_bearing(bearings: np.ndarray, max_span_deg: float) -> np.ndarray:
+    """Sub-arc index of each bearing (rule 3 of :mod:`acejax.mapping.frontiers`), in float32
+    as the kernel so that cells on a sub-arc boundary fall on the same side."""
+    f32 = np.float32
+    two_pi = f32(2.0 * math.pi)
+    max_span = f32(math.radians(max_span_deg))
+    th = np.sort(bearings.astype(f32), kind="stable")
+    gaps = np.append(np.diff(th), (th[0] + two_pi) - th[-1]).astype(f32)
+    k = int(np.argmax(gaps))  # the first widest gap
     start = th[(k + 1) % len(th)]
-    span = two_pi - gaps[k]
-    n = int(math.ceil(span / max_span_rad)) if span > max_span_rad else 1
-    n = min(n, int(math.ceil(2.0 * math.pi / max_span_rad - 1e-9)))
-    offset = np.mod(bearings - start, two_pi)
-    return np.clip(np.floor(offset / max(span / n, 1e-12)), 0, n - 1).astype(int)
+    span = f32(two_pi - gaps[k])
+    n_max = int(math.ceil(360.0 / max_span_deg - 1e-9))
+    n = f32(min(np.ceil(span / max_span), n_max)) if span > max_span else f32(1.0)
+    offset = np.mod(bearings.astype(f32) - start, two_pi)
+    width = np.maximum(f32(span / n), f32(1e-12))
+    return np.clip(np.floor(offset / width), 0, n - 1).astype(int)
 
 
 def frontiers(m: RefMap, agent_pose) -> tuple[list[RefFrontier], int, int]:
@@ -254,11 +257,10 @@ def frontiers(m: RefMap, agent_pose) -> tuple[list[RefFrontier], int, int]:
     for rank, comp in enumerate(components8(used.reshape(nx, ny))):
         comp.sort(key=lambda c: c[0] * ny + c[1])
         ij = np.array(comp)
-        centre = (origin + (ij + 0.5) * s).astype(np.float32)
+        centre = m.origin[:2] + (ij.astype(np.float32) + np.float32(0.5)) * np.float32(s)
         rel = centre - agent
         bearing = np.arctan2(rel[:, 1], rel[:, 0]).astype(np.float32)
-        piece = split_by_bearing(bearing.astype(np.float64),
-                                 math.radians(spec.max_frontier_span_deg))
+        piece = split_by_bearing(bearing, spec.max_frontier_span_deg)
         for p in sorted(set(piece.tolist())):
             cells = [c for c, q in zip(comp, piece) if q == p]
             if len(cells) >= spec.min_frontier_cells:
@@ -285,22 +287,21 @@ def frontiers(m: RefMap, agent_pose) -> tuple[list[RefFrontier], int, int]:
             d = np.array([1.0, 0.0], f32)
         cell = np.floor(fc).astype(int)
         start = np.clip(cell - h, 0, [nx - R[0], ny - R[1]])
-        mask = np.zeros(R, bool)
-        best, best_d2 = None, math.inf
-        for a in range(R[0]):
-            for b in range(R[1]):
-                i, j = start[0] + a, start[1] + b
-                oi, oj = f32(i) + f32(0.5) - fc[0], f32(j) + f32(0.5) - fc[1]
-                d2 = oi * oi + oj * oj
-                rc = f32(spec.reveal_distance_m / s)
-                if not m.explored[i, j] and d2 <= rc * rc and oi * d[0] + oj * d[1] > 0:
-                    mask[a, b] = True
-                if m.island[i, j] and d2 < best_d2:
-                    best, best_d2 = (i, j), d2
-        if best is None:  # fallback: own cell nearest f
-            d2s = [((f32(i) + f32(0.5) - fc[0]) ** 2 + (f32(j) + f32(0.5) - fc[1]) ** 2,
-                    i * ny + j, (i, j)) for i, j in cells]
-            best = min(d2s)[2]
+        # the window's cells, as integer offsets from f's cell
+        oi = (start[0] + np.arange(R[0]) - cell[0])[:, None]
+        oj = (start[1] + np.arange(R[1]) - cell[1])[None, :]
+        d2 = oi * oi + oj * oj
+        window = (slice(start[0], start[0] + R[0]), slice(start[1], start[1] + R[1]))
+        ahead = oi.astype(f32) * d[0] + oj.astype(f32) * d[1]
+        reveal2 = math.floor((spec.reveal_distance_m / s) ** 2 + 1e-6)
+        mask = ~m.explored[window] & (d2 <= reveal2) & (ahead > HALF_PLANE_TOL)
+        island_ij = np.argwhere(m.island[window])
+        if len(island_ij):  # nearest island cell of the window; ties: smallest flat index
+            dd = d2[island_ij[:, 0], island_ij[:, 1]]
+            best = start + island_ij[np.lexsort((island_ij[:, 1], island_ij[:, 0], dd))[0]]
+        else:  # fallback: own cell nearest f's cell
+            best = min(((i - cell[0]) ** 2 + (j - cell[1]) ** 2, i * ny + j, (i, j))
+                       for i, j in cells)[2]
         cov = m.coverage[start[0]:start[0] + R[0], start[1]:start[1] + R[1]]
         kappa = float(np.sum(mask & cov)) / (float(np.sum(mask)) + KAPPA_EPS)  # Eq. 22
         out.append(RefFrontier(cells, f, d, start, mask, kappa, np.array(best)))

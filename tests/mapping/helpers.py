@@ -7,11 +7,12 @@ from acejax.mapping import reference as ref
 from acejax.mapping.coverage import coverage
 from acejax.mapping.frontiers import frontiers
 from acejax.mapping.state import DepthViews, MapState
-from acejax.mapping.tsdf import integrate
+from acejax.mapping.tsdf import derive_island, integrate
 
 integrate_j = jax.jit(integrate)
 coverage_j = jax.jit(coverage)
 frontiers_j = jax.jit(frontiers)
+derive_island_j = jax.jit(derive_island)
 
 
 def views(obs) -> DepthViews:
