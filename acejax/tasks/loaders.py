@@ -153,7 +153,11 @@ def load_goat_scene(path) -> list[NavEpisode]:
     Each task is [category, goal_type, instance_id | null, (image index)]: an "object" task is
     satisfied by any instance of the category, "description" and "image" tasks by the one named.
     """
-    data = read_json(path)
+    return parse_goat_scene(read_json(path), path)
+
+
+def parse_goat_scene(data, path="<memory>") -> list[NavEpisode]:
+    """:func:`load_goat_scene` on already-parsed JSON; ``path`` names the source in errors."""
     root = _Fields(path, data, "<root>")
     goals_by_key = root.get("goals", dict)
     episodes = []
@@ -200,7 +204,11 @@ def load_ovon(path) -> list[NavEpisode]:
     """An HM3D-OVON episode file (.json or .json.gz, Habitat ObjectNav layout): {"episodes":
     [{episode_id, scene_id, start_position, start_rotation, object_category, info}],
     "goals_by_category": {"<scene>.basis.glb_<cat>": [goal objects with view_points]}}."""
-    data = read_json(path)
+    return parse_ovon(read_json(path), path)
+
+
+def parse_ovon(data, path="<memory>") -> list[NavEpisode]:
+    """:func:`load_ovon` on already-parsed JSON; ``path`` names the source in errors."""
     root = _Fields(path, data, "<root>")
     goals_by_key = root.get("goals_by_category", dict)
     episodes = []
