@@ -1,0 +1,709 @@
+"""The simulated, scene-grounded VLM: a :class:`~acejax.perception.backend.Backend` that answers
+every request kind of :mod:`acejax.perception.kinds` from the images it is given.
+
+What it reads
+-------------
+- The images of the request, by render key (:mod:`acejax.perception.render_keys`): rendered
+  at prompt resolution (360², ``images.prompt_shape``) *with* their instance-id and depth
+  buffers, the ids of exactly the pixels shown. Each image becomes a
+  :class:`~acejax.perception.simulated_evidence.VisibleInstances`; the house's instance table
+  is consulted only for ids in it (category, colour, state, room, support — the support only
+  counts when it is visible in the same image). An image given as raw pixels has no instance
+  buffer: the simulated VLM sees nothing in it (counted in ``stats["opaque_images"]``), so the
+  episode loop should name images by render keys.
+- The task's structured form (``request.task``): for questions the ``target`` descriptor,
+  ``ask`` and ``state_query`` of :mod:`acejax.tasks.eqa` — never ``answer`` or the evidence ids;
+  for navigation goals ``target_category`` (or ``category``/``target``), optionally ``color``,
+  ``room``, ``support`` (description goals) — never instance ids. An image goal's target is
+  what the goal image shows (its largest object, as perceived). Without a structured form an
+  object goal's category is the task text, a description's is the longest category name in it.
+- The typed request's option lists (candidate labels, proposed answers) and the judge's
+  strings — text a real VLM reads in its prompt.
+
+How it answers
+--------------
+Each visible instance is perceived with the laws of :mod:`acejax.perception.simulated_vision`
+(recognition logistic in log apparent area, colour and state needing more pixels, look-alike
+categories, neighbouring colour names) and each image's place type is judged from its visible
+floor's room labels and the room priors of the objects recognised
+(:func:`~acejax.perception.simulated_evidence.perceive_place`). An object *matches* the target
+when it is recognised with the target's category and the descriptor's colour, support
+(visible, recognised), hanging-above relation (in the image) and room (not contradicted by the
+image) agree. Then per kind:
+
+==================  ======================================================================
+region_screen       cells holding pixels of objects that may be the target (look-alikes
+                    included) or, failing that, its support/anchor; at most 3, most first
+crop_verify         sufficient iff a match shows the asked attribute; else, with the
+                    preset's overclaim rate when a match is seen, a prior guess
+answer_arbitrate    consistent iff more than half the answers agree (judge's equivalence)
+object_select       the candidate whose crop's main object (or label, without a crop)
+                    matches, the largest in view; -1 if none
+object_verify       confirm if the locked object is matched in a close-range view, switch to
+                    a matched nearby candidate, else reject
+visual_point        the largest match's pixel nearest its centroid, jittered (preset)
+point_verify        as visual_point over the close-range views (the best view)
+task_cue (r)        0.75-0.95 when the target is matched (higher when larger); 0.55 when its
+                    support/anchor is; else 0.5 x the room cue (E_q[P(target | room)] /
+                    max P) of the image's room belief; + noise
+hidden_space (h)    0.55 x open depth (share of pixels beyond 3.5 m or no hit, saturating at
+                    25 %) + 0.45 x doorway evidence (open doors count fully, closed 0.6;
+                    floor of another room visible); + noise
+place_type (l)      the judged place type ("unknown" without floor or room-typical objects)
+frontier_evidence   useful iff a new view matches the goal
+holistic_choice     a snapshot that answers / shows the goal (largest), else the frontier
+                    with the highest r + h/2
+sufficiency         as crop_verify (questions) or "a view matches" (goals), over the views
+final_answer        the best readable answer over the views, else a prior guess (a blind
+                    model's answer: the category's most common colour, the likeliest room...)
+bbox_localize       the largest match's bounding box, edges jittered
+llm_match           normalised answer match (:mod:`acejax.perception.simulated_judge`)
+==================  ======================================================================
+
+It never claims an object that is not in the image: every positive answer rests on a visible
+instance whose perceived category is the target's (or, in screening, a look-alike of it).
+All noise is a deterministic function of (seed, preset, image key, instance) for perception
+and of (seed, preset, request content) for scores, so a repeated request gets the same reply.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from collections import OrderedDict
+from dataclasses import dataclass, field
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from acejax.perception.backend import Backend, Completion, Repair, VLMRequest
+from acejax.perception.errors import BackendError
+from acejax.perception.images import PROMPT_SIZE, ImageRef
+from acejax.perception.regions import GRID, image_point_cell
+from acejax.perception.render_keys import SceneRenderer, parse_key
+from acejax.perception.simulated_evidence import (Percept, PlaceReading, SceneTable,
+                                                  VisibleInstances, perceive, perceive_place,
+                                                  point_jitter, room_cue, visible_instances)
+from acejax.perception.simulated_judge import grade, same_answer
+from acejax.perception.simulated_vision import (SimPreset, could_be_taken_for, preset,
+                                                recognition_probability, rng_for)
+from acejax.tasks.eqa import ELECTRIC, USES
+from acejax.world import vocab
+
+SIM_VERSION = 1
+_LARGE = set(vocab.LARGE_CATEGORIES)
+_IMAGE_TOKENS = 255  # a 360² image at "high" detail: one 512 tile (170) + the overview (85)
+
+
+@dataclass(frozen=True)
+class Seen:
+    """One image as the simulated VLM sees it."""
+
+    vis: VisibleInstances
+    percepts: tuple[Percept, ...]
+    place: PlaceReading
+    table: SceneTable | None
+
+    def percept_of(self, instance_id: int) -> Percept | None:
+        r = self.vis.row(instance_id)
+        return self.percepts[r] if r >= 0 else None
+
+
+@dataclass(frozen=True)
+class Target:
+    """What a request is about, as the model understands the task (see the module doc)."""
+
+    category: str | None = None
+    color: str | None = None
+    room: str | None = None
+    support: str | None = None
+    above: str | None = None
+    furniture: bool = False
+    entrance: bool = False
+    ask: str | None = None  # questions only
+    state_query: str | None = None
+
+    @property
+    def anchor(self) -> str | None:
+        return self.support or self.above
+
+
+def _longest_name(text: str, names) -> str | None:
+    t = f" {text.lower()} "
+    hits = [n for n in names if f" {n} " in t or f" {n}s " in t]
+    return max(hits, key=len) if hits else None
+
+
+def _str_or_none(v) -> str | None:
+    return v if isinstance(v, str) and v.strip() else None
+
+
+def _target_from_dict(d: Mapping[str, Any], **extra) -> Target:
+    return Target(category=_str_or_none(d.get("category") or d.get("target_category")),
+                  color=_str_or_none(d.get("color")), room=_str_or_none(d.get("room")),
+                  support=_str_or_none(d.get("support")), above=_str_or_none(d.get("above")),
+                  furniture=bool(d.get("furniture", False)),
+                  entrance=bool(d.get("entrance", False)), **extra)
+
+
+def _above(a: VisibleInstances, ra: int, rb: int) -> bool:
+    """Instance row ``ra`` hangs above row ``rb`` in the image: its box ends above b's top
+    (with a tenth of b's height of slack) and the two overlap in columns."""
+    ax0, ay0, ax1, ay1 = a.bbox[ra]
+    bx0, by0, bx1, by1 = a.bbox[rb]
+    overlap = min(ax1, bx1) - max(ax0, bx0)
+    return ay1 <= by0 + 0.1 * (by1 - by0) and overlap >= 0.3 * min(ax1 - ax0, bx1 - bx0)
+
+
+class SimulatedVLM(Backend):
+    """Scene-grounded VLM stand-in (see the module docstring).
+
+    Args:
+        renderer: the :class:`SceneRenderer` holding the houses named by render keys.
+        strength: a preset name ("strong", "medium", "weak") or a :class:`SimPreset`.
+        seed: seed of all noise.
+        prompt_size: prompt resolution (the paper's 360).
+        cache_size: perceived images kept (LRU of small summaries).
+    """
+
+    def __init__(self, renderer: SceneRenderer, strength: str | SimPreset = "strong",
+                 seed: int = 0, *, prompt_size: int = PROMPT_SIZE, cache_size: int = 4096):
+        self.renderer = renderer
+        self.preset = preset(strength)
+        self.seed = int(seed)
+        self.prompt_size = int(prompt_size)
+        self.model = f"simulated-{self.preset.name}"
+        self.cache_size = int(cache_size)
+        self._seen: OrderedDict[str, Seen] = OrderedDict()
+        self._tables: dict[str, SceneTable] = {}
+        self._digests: dict[str, str] = {}
+        self.stats = {"images_perceived": 0, "opaque_images": 0, "requests": 0}
+
+    def __repr__(self) -> str:
+        return f"SimulatedVLM(preset={self.preset.name!r}, seed={self.seed})"
+
+    # ----------------------------------------------------------------- backend API
+
+    def identity(self) -> dict:
+        return {"backend": "simulated-vlm", "model": self.model, "version": SIM_VERSION,
+                "preset": self.preset.identity(), "seed": self.seed,
+                "prompt_size": self.prompt_size}
+
+    def key_extra(self, request: VLMRequest) -> Any:
+        scenes = sorted({parse_key(im.render_key).scene for im in request.images
+                         if im.render_key is not None})
+        return {"task": request.task, "scenes": {s: self.scene_digest(s) for s in scenes}}
+
+    async def prepare(self, requests: Sequence[VLMRequest]) -> None:
+        self.see_many([im for r in requests for im in r.images])
+
+    async def complete(self, request: VLMRequest, *, repair: Repair | None = None,
+                       timeout_s: float | None = None) -> Completion:
+        value = self.answer(request)
+        text = json.dumps(value)
+        tokens_in = (len(request.prompt) + len(request.system or "")) // 4 + \
+            _IMAGE_TOKENS * len(request.images)
+        return Completion(text, tokens_in, len(text) // 4 + 1)
+
+    # ----------------------------------------------------------------- perception
+
+    def scene_digest(self, scene: str) -> str:
+        """sha256 of a scene's boxes and instance attributes (enters content keys)."""
+        if scene not in self._digests:
+            h = self.renderer.house(scene)
+            d = hashlib.sha256()
+            for a in (h.boxes.lo, h.boxes.hi, h.boxes.instance):
+                d.update(np.ascontiguousarray(a).tobytes())
+            d.update(json.dumps([(o.category, o.color_name, o.state, o.room_id, o.support_id)
+                                 for o in h.instances]).encode())
+            self._digests[scene] = d.hexdigest()[:16]
+        return self._digests[scene]
+
+    def _table(self, scene: str) -> SceneTable:
+        if scene not in self._tables:
+            self._tables[scene] = SceneTable(self.renderer.house(scene))
+        return self._tables[scene]
+
+    def see_many(self, images: Sequence[ImageRef]) -> list[Seen]:
+        """Perceive images (rendering every uncached render key in one batch)."""
+        keys = [parse_key(im.render_key).encode() for im in images if im.render_key]
+        todo = list(dict.fromkeys(k for k in keys if k not in self._seen))
+        if todo:
+            views = self.renderer.render(todo, self.prompt_size)
+            for k, v in zip(todo, views):
+                scene = parse_key(k).scene
+                vis = visible_instances(k, scene, v.instance, v.depth, v.source_scale)
+                table = self._table(scene)
+                pcs = perceive(vis, table, self.preset, self.seed)
+                place = perceive_place(vis, pcs, table, self.preset, self.seed)
+                self._remember(k, Seen(vis, tuple(pcs), place, table))
+                self.stats["images_perceived"] += 1
+        return [self.see(im) for im in images]
+
+    def _remember(self, key: str, seen: Seen) -> None:
+        self._seen[key] = seen
+        self._seen.move_to_end(key)
+        while len(self._seen) > self.cache_size:
+            self._seen.popitem(last=False)
+
+    def see(self, image: ImageRef) -> Seen:
+        """How the simulated VLM sees one image."""
+        if image.render_key is None:
+            self.stats["opaque_images"] += 1
+            empty = visible_instances(image.digest, "", np.full((1, 1), -1, np.int32),
+                                      np.zeros((1, 1), np.float32))
+            return Seen(empty, (), PlaceReading("unknown", {}, {}, 0.0), None)
+        k = parse_key(image.render_key).encode()
+        seen = self._seen.get(k)
+        if seen is None:
+            return self.see_many([image])[0]
+        self._seen.move_to_end(k)
+        return seen
+
+    # ----------------------------------------------------------------- the task
+
+    def target(self, task) -> Target:
+        """The task as the model understands it (never reads answers or instance ids)."""
+        if task is None:
+            return Target()
+        s = dict(task.structured or {})
+        if task.kind == "question":
+            t = s.get("target")
+            if isinstance(t, Mapping):
+                return _target_from_dict(t, ask=_str_or_none(s.get("ask")),
+                                         state_query=_str_or_none(s.get("state_query")))
+            return Target(category=_longest_name(task.text, vocab.CATEGORY_NAMES))
+        if task.kind == "image":
+            if task.image is not None and task.image.render_key is not None:
+                main = self._main_object(self.see(task.image))
+                if main is None:
+                    return Target()
+                return Target(category=main.label, color=main.color)
+        t = s.get("target")
+        if isinstance(t, Mapping):
+            return _target_from_dict(t)
+        cat = _str_or_none(s.get("target_category") or s.get("category")
+                           or (t if isinstance(t, str) else None))
+        if task.kind == "description":
+            cat = cat or _longest_name(task.text, vocab.CATEGORY_NAMES)
+            color = _str_or_none(s.get("color"))
+            return Target(category=cat, color=color, room=_str_or_none(s.get("room")),
+                          support=_str_or_none(s.get("support")))
+        return Target(category=cat or (task.text.strip().lower() or None))
+
+    @staticmethod
+    def _main_object(seen: Seen) -> Percept | None:
+        """The object an image is about (an object crop or a goal image is centred on it):
+        the one covering most of the central grid cell, a quarter of its whole area added so
+        a big object just off-centre still wins over a sliver; None if not recognised."""
+        objs = [p for p in seen.percepts if not p.structure]
+        if not objs:
+            return None
+        score = lambda p: (float(seen.vis.cells[p.row, 4]) + 0.25 * float(seen.vis.count[p.row]),
+                           -p.instance)
+        best = max(objs, key=score)
+        return best if best.recognized else None
+
+    def _support_ok(self, seen: Seen, pc: Percept, want: str, loose: bool) -> bool:
+        s = seen.table.support[pc.instance] if seen.table is not None else -1
+        sp = seen.percept_of(s) if s >= 0 else None
+        if sp is None or not sp.recognized or sp.label is None:
+            return False
+        return sp.label == want or (loose and could_be_taken_for(want, sp.label))
+
+    def matches(self, seen: Seen, pc: Percept, t: Target, loose: bool = False) -> bool:
+        """Is visible percept ``pc`` the target? ``loose`` (screening) also accepts
+        look-alikes of the category and unread colours."""
+        if pc.structure or not pc.recognized or pc.label is None:
+            return False
+        if t.category is not None and not (pc.label == t.category or (
+                loose and could_be_taken_for(t.category, pc.label))):
+            return False
+        if t.furniture and pc.label not in _LARGE:
+            return False
+        if t.entrance and (seen.table is None or pc.instance != seen.table.entrance_door):
+            return False
+        if t.color is not None and pc.color != t.color and not (loose and pc.color is None):
+            return False
+        if t.room is not None and seen.place.q:
+            q = seen.place.q
+            if q.get(t.room, 0.0) < 0.1 * max(q.values()):
+                return False  # the image clearly shows another kind of room
+        if t.support is not None and not self._support_ok(seen, pc, t.support, loose):
+            return False
+        if t.above is not None:
+            below = [o for o in seen.percepts if o.recognized and not o.structure
+                     and o.label == t.above and o.instance != pc.instance]
+            if not any(_above(seen.vis, pc.row, o.row) for o in below):
+                return False
+        return True
+
+    def _matches(self, seen: Seen, t: Target, loose: bool = False) -> list[Percept]:
+        """Matching percepts, largest first."""
+        if t.category is None and t.color is None and t.anchor is None and not t.entrance:
+            return []
+        m = [p for p in seen.percepts if self.matches(seen, p, t, loose)]
+        return sorted(m, key=lambda p: (-p.area, p.instance))
+
+    def read_answer(self, seen: Seen, pc: Percept, t: Target) -> str | None:
+        """The answer to question ``t`` that percept ``pc`` shows, or None if not readable."""
+        ask = t.ask or "category"
+        if ask == "category":
+            return pc.label
+        if ask == "color":
+            return pc.color
+        if ask == "state":
+            if pc.state is None:
+                return None
+            if t.state_query:
+                return "yes" if pc.state == t.state_query else "no"
+            return pc.state
+        if ask == "location":
+            place = seen.place.place if seen.place.place != "unknown" else None
+            s = seen.table.support[pc.instance] if seen.table is not None else -1
+            sp = seen.percept_of(s) if s >= 0 else None
+            if sp is not None and sp.recognized and not sp.structure:
+                return f"on the {sp.label}" + (f" in the {place}" if place else "")
+            return f"in the {place}" if place else None
+        if ask == "use":
+            return USES.get(pc.label)
+        if ask == "electric":
+            e = ELECTRIC.get(pc.label)
+            return None if e is None else ("yes" if e else "no")
+        return None
+
+    def guess(self, t: Target) -> str:
+        """A blind answer from priors (what a model says without visual support)."""
+        ask = t.ask or "category"
+        cat = t.category
+        if cat is None:
+            cat = self._likely_category(t)
+        c = vocab.CATEGORIES.get(cat)
+        if ask == "color":
+            return c.colors[0] if c is not None else "white"
+        if ask == "state":
+            common = c.states[0] if c is not None and c.states else "closed"
+            return ("yes" if t.state_query == common else "no") if t.state_query else common
+        if ask == "location":
+            if c is not None and c.rooms:
+                return f"in the {max(c.rooms, key=lambda r: (c.rooms[r], r))}"
+            return "in the living room"
+        if ask == "use":
+            return USES.get(cat, "storing things")
+        if ask == "electric":
+            return "yes" if ELECTRIC.get(cat, False) else "no"
+        return cat
+
+    @staticmethod
+    def _likely_category(t: Target) -> str:
+        def score(c):
+            return max(c.rooms.values(), default=0.0) if t.room is None else c.rooms.get(
+                t.room, 0.0)
+        cands = list(vocab.CATEGORIES.values())
+        if t.support is not None:
+            cands = [c for c in cands if t.support in c.supports] or cands
+        elif t.above is not None:
+            cands = [c for c in cands if c.placement == vocab.WALL_MOUNT] or cands
+        elif t.furniture:
+            cands = [c for c in cands if c.name in _LARGE]
+        if t.color is not None:
+            cands = [c for c in cands if t.color in c.colors] or cands
+        return max(cands, key=lambda c: (score(c), c.name)).name
+
+    # ----------------------------------------------------------------- helpers
+
+    def _request_rng(self, request: VLMRequest, *salt) -> np.random.Generator:
+        material = json.dumps({"k": request.key_material(), "t": request.task},
+                              sort_keys=True, default=str)
+        return rng_for(self.seed, self.preset.name, material, *salt)
+
+    def _score(self, value: float, rng: np.random.Generator) -> float:
+        v = value + rng.normal(0.0, self.preset.score_noise)
+        return float(np.clip(np.round(np.clip(v, 0.0, 1.0) * 20.0) / 20.0, 0.0, 1.0))
+
+    def _point(self, seen: Seen, pc: Percept, salt: str) -> tuple[int, list[float], tuple]:
+        """(cell, point within the cell, image point) of a pointed location on ``pc``."""
+        dx, dy = point_jitter(seen.vis, pc.row, self.preset, self.seed, salt)
+        u, v = seen.vis.normalized_point(pc.row, dx, dy)
+        cell = int(image_point_cell(u, v))
+        row, col = divmod(cell, GRID)
+        x = float(np.clip(u * GRID - col, 0.0, 1.0))
+        y = float(np.clip(v * GRID - row, 0.0, 1.0))
+        return cell, [round(x, 4), round(y, 4)], (u, v)
+
+    def cue_score(self, seen: Seen, t: Target) -> float:
+        """r before noise (Eq. 18): see the module docstring."""
+        m = self._matches(seen, t)
+        if m:
+            p = self.preset
+            q = recognition_probability(m[0].area, p.a50_px, p.slope, p.p_max) / p.p_max
+            return 0.75 + 0.2 * float(q)
+        if t.anchor is not None:
+            anchors = [o for o in seen.percepts if o.recognized and not o.structure
+                       and o.label == t.anchor]
+            if anchors:
+                return 0.55
+        q = seen.place.q
+        cues = [0.0]
+        if t.category is not None:
+            cues.append(room_cue(q, t.category))
+        if t.room is not None and q:
+            cues.append(q.get(t.room, 0.0))
+        if t.anchor is not None:
+            cues.append(0.8 * room_cue(q, t.anchor))
+        return 0.5 * max(cues)
+
+    def hidden_score(self, seen: Seen) -> float:
+        """h before noise (Eq. 19): see the module docstring."""
+        open_depth = min(1.0, seen.vis.far_fraction / 0.25)
+        doors = 0.0
+        for pc in seen.percepts:
+            if pc.recognized and pc.label == "door":
+                doors += (1.0 if pc.state == "open" else 0.6) * pc.area
+        door_sig = min(1.0, doors / (0.04 * PROMPT_SIZE * PROMPT_SIZE))
+        opening = min(1.0, seen.place.opening / 0.15)
+        return 0.55 * open_depth + 0.45 * max(door_sig, opening)
+
+    def _answerable(self, seen: Seen, t: Target):
+        """(percept, answer) of the largest match whose answer is readable, else (largest
+        match or None, None)."""
+        m = self._matches(seen, t)
+        for pc in m:
+            a = self.read_answer(seen, pc, t)
+            if a:
+                return pc, a
+        return (m[0] if m else None), None
+
+    def _claim(self, seen: Seen, t: Target, rng) -> tuple[bool, str, float]:
+        """(sufficient, answer, area) for one image of a question."""
+        pc, a = self._answerable(seen, t)
+        if a is not None:
+            return True, a, pc.area
+        if pc is not None and rng.random() < self.preset.overclaim:
+            return True, self.guess(t), pc.area
+        return False, "", 0.0
+
+    # ----------------------------------------------------------------- kinds
+
+    def answer(self, request: VLMRequest) -> dict:
+        """The reply value of ``request`` (a dict that satisfies its kind's schema)."""
+        spec = request.spec
+        if spec is None:
+            raise BackendError(f"simulated VLM: request of kind {request.kind!r} has no typed "
+                               "spec (build requests through PromptLibrary)", retryable=False)
+        handler = getattr(self, f"_k_{request.kind}", None)
+        if handler is None:
+            raise BackendError(f"simulated VLM: unknown kind {request.kind!r}", retryable=False)
+        self.stats["requests"] += 1
+        return handler(spec, request)
+
+    def _k_region_screen(self, spec, request):
+        seen = self.see(spec.snapshot)
+        t = self.target(spec.task)
+        rel = self._matches(seen, t, loose=True)
+        if not rel and t.anchor is not None:
+            rel = [o for o in seen.percepts if o.recognized and not o.structure and (
+                o.label == t.anchor or could_be_taken_for(t.anchor, o.label))]
+        mass = np.zeros(seen.vis.cells.shape[1], np.float64)
+        for pc in rel:
+            c = seen.vis.cells[pc.row].astype(np.float64)
+            keep = c >= max(0.15 * c.sum(), 20.0)
+            mass += np.where(keep, c, 0.0)
+        order = [int(k) for k in np.argsort(-mass, kind="stable") if mass[k] > 0]
+        return {"cells": order[:3]}
+
+    def _k_crop_verify(self, spec, request):
+        ok, a, _ = self._claim(self.see(spec.crop), self.target(spec.task),
+                               self._request_rng(request, "claim"))
+        return {"sufficient": ok, "answer": a if ok else ""}
+
+    def _k_answer_arbitrate(self, spec, request):
+        answers = list(spec.answers)
+        groups: list[list[int]] = []
+        for i, a in enumerate(answers):
+            if not a.strip():
+                continue
+            for g in groups:
+                if same_answer(answers[g[0]], a):
+                    g.append(i)
+                    break
+            else:
+                groups.append([i])
+        if groups:
+            best = max(groups, key=lambda g: (len(g), -g[0]))
+            if 2 * len(best) > len(answers):
+                return {"consistent": True, "answer": answers[best[0]].strip(),
+                        "support": sorted(best)}
+        return {"consistent": False, "answer": "", "support": []}
+
+    def _k_object_select(self, spec, request):
+        t = self.target(spec.task)
+        best, best_area = -1, 0.0
+        for j, cand in enumerate(spec.candidates):
+            area = 0.0
+            if cand.crop is not None:
+                seen = self.see(cand.crop)
+                main = self._main_object(seen)
+                if main is not None and self.matches(seen, main, t):
+                    area = main.area
+            elif t.category is not None and cand.label.strip().lower() == t.category:
+                m = self._matches(self.see(spec.snapshots[cand.snapshot]), t)
+                area = m[0].area if m else 0.0
+            if area > best_area:
+                best, best_area = j, area
+        return {"choice": best}
+
+    def _identity_of(self, cand) -> int | None:
+        if cand.crop is None:
+            return None
+        main = self._main_object(self.see(cand.crop))
+        return None if main is None else main.instance
+
+    def _k_object_verify(self, spec, request):
+        t = self.target(spec.task)
+        views = [self.see(v) for v in spec.views]
+
+        def matched_area(iid):
+            best = 0.0
+            for seen in views:
+                pc = seen.percept_of(iid)
+                if pc is not None and self.matches(seen, pc, t):
+                    best = max(best, pc.area)
+            return best
+
+        any_match = max((m[0].area for s in views for m in [self._matches(s, t)] if m),
+                        default=0.0)
+        locked = self._identity_of(spec.locked)
+        if locked is not None:
+            if matched_area(locked) > 0:
+                return {"decision": "confirm", "switch_to": None}
+        elif any_match > 0 and spec.locked.label.strip().lower() == t.category:
+            return {"decision": "confirm", "switch_to": None}
+        best, best_area = None, 0.0
+        for k, nb in enumerate(spec.nearby):
+            iid = self._identity_of(nb)
+            if iid is not None:
+                area = matched_area(iid)
+            else:
+                area = any_match if nb.label.strip().lower() == t.category else 0.0
+            if area > best_area:
+                best, best_area = k, area
+        if best is not None:
+            return {"decision": "switch", "switch_to": best}
+        return {"decision": "reject", "switch_to": None}
+
+    def _k_visual_point(self, spec, request):
+        seen = self.see(spec.view)
+        m = self._matches(seen, self.target(spec.task))
+        if not m:
+            return {"found": False, "cell": None, "point": None}
+        cell, point, _ = self._point(seen, m[0], "visual_point")
+        return {"found": True, "cell": cell, "point": point}
+
+    def _k_point_verify(self, spec, request):
+        t = self.target(spec.task)
+        best = None
+        for i, v in enumerate(spec.views):
+            seen = self.see(v)
+            m = self._matches(seen, t)
+            if m and (best is None or m[0].area > best[2].area):
+                best = (i, seen, m[0])
+        if best is None:
+            return {"verified": False, "image": None, "cell": None, "point": None}
+        i, seen, pc = best
+        cell, point, _ = self._point(seen, pc, "point_verify")
+        return {"verified": True, "image": i, "cell": cell, "point": point}
+
+    def _k_task_cue(self, spec, request):
+        r = self.cue_score(self.see(spec.view), self.target(spec.task))
+        return {"score": self._score(r, self._request_rng(request, "r"))}
+
+    def _k_hidden_space(self, spec, request):
+        h = self.hidden_score(self.see(spec.view))
+        return {"score": self._score(h, self._request_rng(request, "h"))}
+
+    def _k_place_type(self, spec, request):
+        return {"place": self.see(spec.view).place.place}
+
+    def _k_frontier_evidence(self, spec, request):
+        t = self.target(spec.task)
+        return {"useful": any(self._matches(self.see(v), t) for v in spec.views)}
+
+    def _k_holistic_choice(self, spec, request):
+        t = self.target(spec.task)
+        question = spec.task.is_question
+        rng = self._request_rng(request, "claim")
+        best = None
+        for k, snap in enumerate(spec.snapshots):
+            seen = self.see(snap)
+            if question:
+                ok, a, area = self._claim(seen, t, rng)
+            else:
+                m = self._matches(seen, t)
+                ok, a, area = bool(m), "", (m[0].area if m else 0.0)
+            if ok and (best is None or area > best[1]):
+                best = (k, area, a)
+        if best is not None:
+            return {"choice": "snapshot", "index": best[0], "answer": best[2]}
+        if spec.frontiers:
+            scores = []
+            for i, f in enumerate(spec.frontiers):
+                seen = self.see(f)
+                g = self._request_rng(request, "frontier", i)
+                scores.append(self._score(self.cue_score(seen, t), g)
+                              + 0.5 * self._score(self.hidden_score(seen), g))
+            return {"choice": "frontier", "index": int(np.argmax(scores)), "answer": ""}
+        return {"choice": "snapshot", "index": 0,
+                "answer": self.guess(t) if question else ""}
+
+    def _k_sufficiency(self, spec, request):
+        t = self.target(spec.task)
+        rng = self._request_rng(request, "claim")
+        best = None
+        for i, v in enumerate(spec.views):
+            seen = self.see(v)
+            if spec.task.is_question:
+                ok, a, area = self._claim(seen, t, rng)
+            else:
+                m = self._matches(seen, t)
+                ok, a, area = bool(m), "", (m[0].area if m else 0.0)
+            if ok and (best is None or area > best[1]):
+                best = (i, area, a)
+        if best is None:
+            return {"sufficient": False, "image": None, "answer": ""}
+        return {"sufficient": True, "image": best[0], "answer": best[2]}
+
+    def _k_final_answer(self, spec, request):
+        t = self.target(spec.task)
+        best = None
+        for v in spec.views:
+            seen = self.see(v)
+            pc, a = self._answerable(seen, t)
+            if a is not None and (best is None or pc.area > best[0]):
+                best = (pc.area, a)
+        return {"answer": best[1] if best is not None else self.guess(t)}
+
+    def _k_bbox_localize(self, spec, request):
+        seen = self.see(spec.view)
+        m = self._matches(seen, self.target(spec.task))
+        if not m:
+            return {"found": False, "bbox": None}
+        pc = m[0]
+        h, w = seen.vis.shape
+        x0, y0, x1, y1 = (float(v) for v in seen.vis.bbox[pc.row])
+        radius = math.sqrt(float(seen.vis.count[pc.row]) / math.pi)
+        g = rng_for(self.seed, self.preset.name, seen.vis.key, pc.instance, "bbox")
+        j = g.normal(0.0, self.preset.point_jitter * radius, 4)
+        x0, x1 = sorted((x0 + j[0], x1 + j[2]))
+        y0, y1 = sorted((y0 + j[1], y1 + j[3]))
+        x0, x1 = np.clip([x0, max(x1, x0 + 1.0)], 0, w - 1) / max(w - 1, 1)
+        y0, y1 = np.clip([y0, max(y1, y0 + 1.0)], 0, h - 1) / max(h - 1, 1)
+        if not (x0 < x1 and y0 < y1):  # a box squeezed against the image edge
+            x0, x1 = min(x0, 1.0 - 1e-3), max(x1, min(x0, 1.0 - 1e-3) + 1e-3)
+            y0, y1 = min(y0, 1.0 - 1e-3), max(y1, min(y0, 1.0 - 1e-3) + 1e-3)
+        return {"found": True, "bbox": [round(float(x0), 4), round(float(y0), 4),
+                                        round(float(x1), 4), round(float(y1), 4)]}
+
+    def _k_llm_match(self, spec, request):
+        return {"score": grade(spec.prediction, spec.answer, spec.extra_answers)}
