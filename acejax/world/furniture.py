@@ -499,6 +499,17 @@ def _window(w, d, h, rgb, state, rng):
     return parts, []
 
 
+def _curtain(w, d, h, rgb, state, rng):
+    """A rod across ``w`` with fabric hanging from it: one panel across the middle when
+    closed, two bunched at the ends when open (the window lies between them)."""
+    y0, y1 = -d / 2 + 0.055, -d / 2 + 0.095
+    spans = [(-w / 2 + 0.18, w / 2 - 0.18)] if state == "closed" else \
+        [(-w / 2 + 0.02, -w / 2 + 0.32), (w / 2 - 0.32, w / 2 - 0.02)]
+    parts = [_b(a, y0, 0.0, b, y1, h - 0.03, rgb) for a, b in spans]
+    parts.append(_b(-w / 2, -d / 2 + 0.03, h - 0.03, w / 2, d / 2, h, METAL))
+    return parts, []
+
+
 def _picture(w, d, h, rgb, state, rng):
     frame = (DARK, WOOD, (200, 170, 90), WHITE)[int(rng.integers(4))]
     accent = tuple(int(c) for c in rng.integers(30, 230, 3))
@@ -530,8 +541,8 @@ def _clock(w, d, h, rgb, state, rng):
 
 def _towel(w, d, h, rgb, state, rng):
     return [
-        _b(-w / 2 - 0.05, -d / 2, h - 0.03, w / 2 + 0.05, -d / 2 + 0.03, h, METAL),
-        _b(-w / 2, -d / 2 + 0.03, 0.0, w / 2, d / 2, h - 0.03, rgb),
+        _b(-w / 2, -d / 2, h - 0.03, w / 2, -d / 2 + 0.03, h, METAL),
+        _b(-w / 2 + 0.05, -d / 2 + 0.03, 0.0, w / 2 - 0.05, d / 2, h - 0.03, rgb),
     ], []
 
 
@@ -576,8 +587,8 @@ def _bottle(w, d, h, rgb, state, rng):
 
 def _book(w, d, h, rgb, state, rng):
     return [
-        _b(-w / 2, -d / 2, 0.0, w / 2, d / 2, h, rgb),
-        _b(-w / 2 + 0.004, -d / 2 + 0.004, 0.004, w / 2 - 0.004, d / 2 + 0.001, h - 0.004, (236, 230, 214)),
+        _b(-w / 2, -d / 2, 0.0, w / 2, d / 2 - 0.003, h, rgb),
+        _b(-w / 2 + 0.004, -d / 2 + 0.004, 0.004, w / 2 - 0.004, d / 2, h - 0.004, (236, 230, 214)),
     ] if min(w, h) > 0.02 else [_b(-w / 2, -d / 2, 0.0, w / 2, d / 2, h, rgb)], []
 
 
@@ -630,10 +641,10 @@ def _microwave(w, d, h, rgb, state, rng):
 
 def _toaster(w, d, h, rgb, state, rng):
     return [
-        _b(-w / 2, -d / 2, 0.0, w / 2, d / 2, h - 0.002, rgb),
-        _b(-w / 2 + 0.04, -0.04, h - 0.002, w / 2 - 0.04, -0.02, h, DARK),
-        _b(-w / 2 + 0.04, 0.02, h - 0.002, w / 2 - 0.04, 0.04, h, DARK),
-        _b(w / 2, -0.015, 0.6 * h, w / 2 + 0.02, 0.015, 0.7 * h, DARK),
+        _b(-w / 2, -d / 2, 0.0, w / 2 - 0.02, d / 2, h - 0.002, rgb),
+        _b(-w / 2 + 0.04, -0.04, h - 0.002, w / 2 - 0.06, -0.02, h, DARK),
+        _b(-w / 2 + 0.04, 0.02, h - 0.002, w / 2 - 0.06, 0.04, h, DARK),
+        _b(w / 2 - 0.02, -0.015, 0.6 * h, w / 2, 0.015, 0.7 * h, DARK),
     ], []
 
 
@@ -699,7 +710,7 @@ def _candle(w, d, h, rgb, state, rng):
 def _cardboard_box(w, d, h, rgb, state, rng):
     return [
         _b(-w / 2, -d / 2, 0.0, w / 2, d / 2, h, rgb),
-        _b(-0.025, -d / 2 - 0.001, h - 0.002, 0.025, d / 2 + 0.001, h + 0.001, shade(rgb, 0.7)),
+        _b(-0.025, -d / 2, h, 0.025, d / 2, h + 0.002, shade(rgb, 0.7)),
     ], []
 
 
@@ -714,7 +725,7 @@ def _soap(w, d, h, rgb, state, rng):
     return [
         _b(-w / 2, -d / 2, 0.0, w / 2, d / 2, 0.75 * h, rgb),
         _b(-0.01, -0.01, 0.75 * h, 0.01, 0.01, h, WHITE),
-        _b(-0.01, 0.01, h - 0.02, 0.01, 0.05, h, WHITE),
+        _b(-0.01, 0.0, h - 0.02, 0.01, d / 2, h, WHITE),
     ], []
 
 
@@ -753,7 +764,7 @@ BUILDERS = {
     "bench": _bench, "trash can": _trash_can, "floor lamp": _floor_lamp,
     "potted plant": _potted_plant, "rug": _rug, "radiator": _radiator, "piano": _piano,
     "ottoman": _ottoman, "fireplace": _fireplace, "stool": _stool,
-    "laundry basket": _laundry_basket, "window": _window, "picture": _picture,
+    "laundry basket": _laundry_basket, "window": _window, "curtain": _curtain, "picture": _picture,
     "mirror": _mirror, "clock": _clock, "towel": _towel, "tv": _tv, "pillow": _single,
     "cup": _cup, "mug": _cup, "bowl": _bowl, "plate": _single, "bottle": _bottle,
     "book": _book, "remote": _remote, "laptop": _laptop, "monitor": _monitor,

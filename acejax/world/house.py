@@ -13,7 +13,8 @@ room-object co-occurrence priors, every surface and object an instance made of b
    are hubs) gets doorways — always passable: open doors or wide openings between living room,
    kitchen and dining room — plus a few extra doors that may be closed, and an entrance door on an
    outer wall. Walls (``wall_thickness_m``, ``wall_height_m``) are cut at the doorways; each room
-   has a floor, wall and ceiling instance; each door leaf is a ``door`` instance.
+   has a floor (reaching under its walls, so floors meet without seams), wall and ceiling
+   instance; each door leaf is a ``door`` instance.
 3. Furniture. Per room type, anchor groups (bed with nightstands, sofa with coffee table and a
    TV stand facing it, a kitchen counter run with refrigerator, sink and stove, a dining table
    with chairs, a desk with its chair, a bathroom's toilet, sink, tub or shower), then the other
@@ -26,9 +27,10 @@ room-object co-occurrence priors, every surface and object an instance made of b
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
+from scipy import ndimage
 
 from acejax.config import ConfigError
 from acejax.world import furniture as fur
@@ -36,8 +38,6 @@ from acejax.world import vocab
 from acejax.world.grid import GridSpec
 from acejax.world.navgrid import EIGHT, disc_blocked, navigable_mask, rect_mask
 from acejax.world.types import BoxSet, House, Instance, Room
-
-from scipy import ndimage
 
 
 class HouseParamsError(ConfigError):
@@ -76,8 +76,8 @@ class HouseParams:
         check(self.max_floor_area_m2 >= self.min_floor_area_m2 + 20.0, "max_floor_area_m2",
               "must exceed min_floor_area_m2 by at least 20")
         check(6.0 <= self.max_extent_m <= 40.0, "max_extent_m", "must be in [6, 40]")
-        check(self.max_extent_m ** 2 >= 1.4 * self.max_floor_area_m2 * 0.5, "max_extent_m",
-              "too small for max_floor_area_m2")
+        check(self.max_extent_m ** 2 >= 1.3 * self.min_floor_area_m2, "max_extent_m",
+              "too small a square for min_floor_area_m2")
         check(0.04 <= self.wall_thickness_m <= 0.4, "wall_thickness_m", "must be in [0.04, 0.4]")
         check(2.2 <= self.wall_height_m <= 4.0, "wall_height_m", "must be in [2.2, 4]")
         check(0.7 <= self.door_width_m <= 1.2, "door_width_m", "must be in [0.7, 1.2]")
@@ -112,10 +112,6 @@ def _inside(a: Rect, b: Rect, tol: float = 1e-4) -> bool:
 
 def _snap(v: float, q: float = 0.1) -> float:
     return round(round(v / q) * q, 6)
-
-
-def _boxes_overlap(alo, ahi, blo, bhi, margin=0.0) -> bool:
-    return bool(np.all(alo < bhi + margin - 1e-4) and np.all(blo < ahi + margin - 1e-4))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -349,7 +345,8 @@ def _floor_plan(rng, p: HouseParams):
             continue
         types = _assign_types(rng, rects, adj, fixed)
         return rects, types, adj, (WW, DD)
-    raise RuntimeError("floor plan: no valid layout in 200 attempts")  # unreachable in practice
+    raise HouseParamsError(f"HouseParams: no floor plan of {n} rooms fits {p.min_floor_area_m2}-"
+                           f"{p.max_floor_area_m2} m² within {p.max_extent_m} m (200 attempts)")
 
 
 def _choose_doors(rng, p, rects, types, adj):
@@ -608,18 +605,14 @@ def _build_structure(rng, p, scene: _Scene, rects, types, doors, footprint):
         wall_name, wall_rgb = _color(rng, vocab.WALL_COLORS if typ != "bathroom" else ("white", "light blue", "cream"))
         floor_name, floor_rgb = _color(rng, vocab.FLOOR_COLORS[typ])
         room = rooms[i]
-        # floor: the interior plus the thresholds of doorways whose first room is this one
-        fboxes = [((room.lo[0], room.lo[1], -0.05), (room.hi[0], room.hi[1], 0.0), floor_rgb)]
-        for d in doors:
-            if d.rooms[0] == i and d.rooms[1] >= 0:
-                if d.axis == "h":
-                    fboxes.append(((d.s0, d.line - half, -0.05), (d.s1, d.line + half, 0.0), floor_rgb))
-                else:
-                    fboxes.append(((d.line - half, d.s0, -0.05), (d.line + half, d.s1, 0.0), floor_rgb))
-        scene.add("floor", i, fboxes, floor_name, floor_rgb)
         # walls: each side from the interior face out to the partition line (outer: t further)
         wboxes = []
         ext = {s: (half if s in outer else 0.0) for s in "SNWE"}
+        # floor: the whole partition rect, under the walls too, so that floors meet (with a
+        # 1 cm overlap) under each wall and doorway and leave no seam a ray could slip through
+        grow = {s: (ext[s] if s in outer else 0.01) for s in "SNWE"}
+        scene.add("floor", i, [((r[0] - grow["W"], r[1] - grow["S"], -0.05),
+                                (r[2] + grow["E"], r[3] + grow["N"], 0.0), floor_rgb)], floor_name, floor_rgb)
         for s in "SNWE":
             if s in "SN":
                 a0, a1 = r[0] - ext["W"], r[2] + ext["E"]
@@ -832,7 +825,7 @@ class _RoomCtx:
     def _state(self, cat) -> str:
         if not cat.states:
             return ""
-        if cat.name in ("curtain",):
+        if cat.name == "curtain":  # as often open as closed
             return cat.states[int(self.rng.integers(len(cat.states)))]
         return cat.states[0] if self.rng.random() < 0.6 else cat.states[int(self.rng.integers(len(cat.states)))]
 
@@ -978,6 +971,7 @@ def _furnish_room(ctx: _RoomCtx, p: HouseParams):
         return vocab.CATEGORIES[cat_name].rooms.get(typ, 0.0) * dens
 
     handled = set()
+    short_side = min(ctx.rect[2] - ctx.rect[0], ctx.rect[3] - ctx.rect[1])
     _place_windows(ctx, prior("window"))
     handled.add("window")
     if typ == "bedroom" and rng.random() < prior("bed"):
@@ -1009,6 +1003,8 @@ def _furnish_room(ctx: _RoomCtx, p: HouseParams):
             continue
         for _ in range(int(rng.integers(cat.count[0], cat.count[1] + 1))):
             w, d, h = ctx.sample_dims(cat.name)
+            if not cat.walkable and d > 0.3 * short_side:
+                continue  # keep narrow rooms (corridors) walkable
             if cat.placement == vocab.FLOOR_WALL:
                 ctx.wall_group([(cat.name, w, d, h, 0.0, WALL_GAP + d / 2, 0, None)],
                                clear_depth=0.45 if h > 0.3 else 0.3)
@@ -1049,31 +1045,19 @@ def _place_windows(ctx: _RoomCtx, pr: float):
 
 
 def _curtain(ctx: _RoomCtx, s, a, w, h, z0):
+    """A curtain on a rod over the window at along-position ``a`` (width w, height h, sill z0)."""
     rng = ctx.rng
-    cat = vocab.CATEGORIES["curtain"]
-    cname, rgb = _color(rng, cat.colors)
-    state = cat.states[int(rng.integers(2))]
-    zb, zt = z0 - 0.15, min(z0 + h + 0.15, ctx.p.wall_height_m - 0.05)
-    n0, n1 = 0.06, 0.1
-    if state == "closed":
-        spans = [(a - w / 2 - 0.12, a + w / 2 + 0.12)]
-    else:
-        spans = [(a - w / 2 - 0.3, a - w / 2 + 0.02), (a + w / 2 - 0.02, a + w / 2 + 0.3)]
+    zb, zt = z0 - 0.15, min(z0 + h + 0.18, ctx.p.wall_height_m - 0.05)
     lo, hi = ctx.side_span(s)
-    boxes = []
-    for b0, b1 in spans:
-        b0, b1 = max(b0, lo + 0.01), min(b1, hi - 0.01)
-        fp = ctx._strip(s, b0, b1, n0, n1)
-        boxes.append(((fp[0], fp[1], zb), (fp[2], fp[3], zt), rgb))
-    rod = ctx._strip(s, a - w / 2 - 0.3, a + w / 2 + 0.3, 0.03, 0.12)
-    rod = (max(rod[0], ctx.rect[0]), max(rod[1], ctx.rect[1]), min(rod[2], ctx.rect[2]), min(rod[3], ctx.rect[3]))
-    boxes.append(((rod[0], rod[1], zt), (rod[2], rod[3], zt + 0.03), fur.METAL))
-    obj = dict(category="curtain", rgb=rgb, cname=cname, state=state, boxes=boxes, k=SIDE_K[s],
-               center=None, base_z=0.0, local_surfaces=[], support_id=-1, fp=None, clear=None, h=zt)
-    if ctx.boxes_free(boxes) and ctx.passable_with(boxes):
+    cw = min(w + 0.64, 2 * min(a - lo, hi - a) - 0.02)
+    if cw < w + 0.2:
+        return
+    d = vocab.CATEGORIES["curtain"].size[1][0]
+    obj = ctx.new_object("curtain", cw, d, zt - zb, SIDE_K[s], ctx.wall_point(s, a, d / 2), base_z=zb)
+    if ctx.boxes_free(obj["boxes"]) and ctx.passable_with(obj["boxes"]):
         ctx.commit(obj)
-        ctx.wall_items.append((s, rod[0] if s in "SN" else rod[1], rod[2] if s in "SN" else rod[3], zb, zt + 0.03))
-        ctx.keepouts.append((ctx._strip(s, a - w / 2 - 0.35, a + w / 2 + 0.35, 0.0, 0.45), zb - 0.03))
+        ctx.wall_items.append((s, a - cw / 2, a + cw / 2, zb, zt))
+        ctx.keepouts.append((ctx._strip(s, a - cw / 2 - 0.05, a + cw / 2 + 0.05, 0.0, 0.45), zb - 0.03))
 
 
 def _bed_group(ctx: _RoomCtx, p_night):

@@ -27,6 +27,7 @@ COLORS: dict[str, tuple[int, int, int]] = {
     "white": (236, 236, 232),
     "black": (34, 34, 36),
     "gray": (128, 128, 130),
+    "light gray": (196, 196, 198),
     "dark gray": (72, 72, 76),
     "silver": (190, 192, 196),
     "beige": (214, 196, 160),
@@ -59,7 +60,7 @@ FLOOR_COLORS: dict[str, tuple[str, ...]] = {
     "office": ("gray", "light wood", "beige"),
     "closet": ("beige", "gray"),
 }
-WALL_COLORS: tuple[str, ...] = ("white", "cream", "beige", "light blue", "gray")
+WALL_COLORS: tuple[str, ...] = ("white", "cream", "beige", "light blue", "light gray")
 
 # How an object is mounted.
 FLOOR_WALL = "wall"  # on the floor, back against a wall
@@ -183,7 +184,7 @@ _CATEGORY_LIST: tuple[Category, ...] = (
     Category("window", ((0.8, 1.6), (0.04, 0.04), (1.0, 1.3)), ("white", "black", "light wood"),
              {"living room": 0.95, "kitchen": 0.8, "bedroom": 0.9, "bathroom": 0.5, "dining room": 0.9,
               "office": 0.9, "hallway": 0.2}, placement=WALL_MOUNT, mount_z=(0.85, 1.0), count=(1, 2)),
-    Category("curtain", ((0.3, 0.3), (0.05, 0.05), (1.5, 1.5)), ("white", "beige", "blue", "red", "gray", "green"),
+    Category("curtain", ((1.2, 2.2), (0.12, 0.12), (1.3, 1.8)), ("white", "beige", "blue", "red", "gray", "green"),
              {}, placement=WALL_MOUNT, states=("open", "closed")),
     Category("picture", ((0.4, 1.0), (0.03, 0.03), (0.3, 0.8)), ("blue", "red", "green", "yellow", "orange", "purple", "teal"),
              {"living room": 0.8, "bedroom": 0.6, "hallway": 0.5, "dining room": 0.6, "office": 0.4},
