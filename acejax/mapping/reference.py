@@ -78,7 +78,7 @@ def _project(P, K, T):
     safe = np.where(z > 1e-6, z, 1.0)
     u = (K[0, 0] * pc[:, 0] + K[0, 1] * pc[:, 1]) / safe + K[0, 2]
     v = (K[1, 0] * pc[:, 0] + K[1, 1] * pc[:, 1]) / safe + K[1, 2]
-    return z, np.round(u).astype(int), np.round(v).astype(int)
+    return z, np.floor(u + 0.5).astype(int), np.floor(v + 0.5).astype(int)
 
 
 def _lookup(depth, z, u, v):
