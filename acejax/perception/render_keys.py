@@ -285,10 +285,12 @@ class SceneRenderer:
         houses: scene id -> House (ids as render keys name them).
         cache_size: rendered views kept (LRU; a 360² view is about 1.4 MB).
         k_max: box capacity of the packed scenes (default: the largest house, rounded up).
+        min_batch: smallest padded batch of one device call (batches are padded to powers of
+            two, at least this, so few programs are compiled).
     """
 
     def __init__(self, houses: Mapping[str, House], *, cache_size: int = 64,
-                 k_max: int | None = None):
+                 k_max: int | None = None, min_batch: int = 1):
         if not houses:
             raise RenderKeyError("SceneRenderer: needs at least one house")
         for sid in houses:
@@ -300,6 +302,9 @@ class SceneRenderer:
         self.scene_ids = tuple(self.houses)
         self._index = {s: i for i, s in enumerate(self.scene_ids)}
         self.scene = pack_scenes([self.houses[s].boxes for s in self.scene_ids], k_max=k_max)
+        if min_batch < 1:
+            raise RenderKeyError(f"SceneRenderer.min_batch={min_batch}: must be >= 1")
+        self.min_batch = int(min_batch)
         self.cache_size = int(cache_size)
         self._cache: OrderedDict[tuple[str, int | None], RenderedView] = OrderedDict()
         self._lock = threading.Lock()
@@ -362,7 +367,7 @@ class SceneRenderer:
     def _render_group(self, keys: Sequence[RenderKey], rh: int, rw: int,
                       size: int | None) -> list[RenderedView]:
         n = len(keys)
-        nb = _bucket(n)
+        nb = max(_bucket(n), _bucket(self.min_batch))
         T = np.zeros((nb, 1, 4, 4), np.float32)
         K = np.zeros((nb, 1, 3, 3), np.float32)
         idx = np.zeros((nb,), np.int32)
