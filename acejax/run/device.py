@@ -1,0 +1,89 @@
+"""Device side of one batched decision step: observe (render + map) and move.
+
+Everything here is pure, batched over B slots, jit-compiled once per run configuration; the
+host driver (acejax.run.driver) calls these between its VLM rounds. The navigable grids live on
+the agent's map grid (acejax.run.bank), so a target is a map cell.
+"""
+
+from __future__ import annotations
+
+from functools import partial
+
+import jax
+import jax.numpy as jnp
+
+from acejax.config import CameraConfig
+from acejax.mapping.frontiers import Frontiers
+from acejax.mapping.state import MapState
+from acejax.mapping.step import map_step
+from acejax.render.box import render_boxes
+from acejax.render.camera import camera_intrinsics
+from acejax.render.renderer import panorama_poses
+from acejax.render.types import BoxScene, Obs
+from acejax.run.navigate import heading, max_moves_for, walk
+from acejax.world.geodesic import distance_field
+
+
+@partial(jax.jit, static_argnames=("cam",), donate_argnums=(1,))
+def observe(boxes: BoxScene, maps: MapState, scene_idx: jax.Array, pose: jax.Array,
+            coverage_range_m: jax.Array, cam: CameraConfig) -> tuple[Obs, MapState, Frontiers]:
+    """Capture the panorama at each slot's pose and update its map (Algorithm 1 lines 3-5).
+
+    boxes: the run's scenes; maps: MapState [B] (donated); scene_idx i32 [B]; pose f32 [B, 3]
+    (x, y, yaw); coverage_range_m f32 [B] (per-slot, Eq. 21). Returns Obs [B, V], the updated
+    maps and Frontiers [B, M] with κ (Eq. 22).
+    """
+    T = panorama_poses(pose, cam)
+    obs = render_boxes(boxes, scene_idx, T, camera_intrinsics(cam), cam.width, cam.height)
+    maps, fr = jax.vmap(map_step)(maps, obs, pose, coverage_range_m)
+    return obs, maps, fr
+
+
+def _target_sources(reachable: jax.Array, origin_xy: jax.Array, cell_m: float,
+                    target_xy: jax.Array, radius_m: jax.Array) -> jax.Array:
+    """bool [nx, ny]: reachable cells whose centre is within ``radius_m`` of ``target_xy``,
+    or, when none is, the reachable cell nearest to it (so a target inside furniture still
+    has a goal)."""
+    nx, ny = reachable.shape
+    ii, jj = jnp.meshgrid(jnp.arange(nx), jnp.arange(ny), indexing="ij")
+    cx = origin_xy[0] + (ii + 0.5) * cell_m
+    cy = origin_xy[1] + (jj + 0.5) * cell_m
+    d2 = (cx - target_xy[0]) ** 2 + (cy - target_xy[1]) ** 2
+    d2 = jnp.where(reachable, d2, jnp.inf)
+    near = d2 <= radius_m ** 2
+    nearest = (d2 == jnp.min(d2)) & jnp.isfinite(d2)
+    return jnp.where(jnp.any(near), near, nearest)
+
+
+@partial(jax.jit, static_argnames=("cell_m", "step_length_m"))
+def navigate(reachable: jax.Array, scene_idx: jax.Array, origin_xy: jax.Array, pose: jax.Array,
+             target_xy: jax.Array, radius_m: jax.Array, active: jax.Array, cell_m: float,
+             step_length_m: float):
+    """Move each active slot along the ground-truth shortest path towards its target.
+
+    reachable bool [S, nx, ny]; scene_idx i32 [B]; origin_xy f32 [B, 2] map grid origins;
+    pose f32 [B, 3]; target_xy f32 [B, 2]; radius_m f32 [B] (arrive within this distance of the
+    target); active bool [B]. Returns (pose' [B, 3], walked m [B], remaining m [B]: geodesic
+    distance still to go after the move, +inf when the target is unreachable).
+    """
+    moves = max_moves_for(step_length_m, cell_m)
+
+    def one(s, origin, p, target, radius, on):
+        free = reachable[s]
+        field = distance_field(free, _target_sources(free, origin, cell_m, target, radius), cell_m)
+        cell = jnp.floor((p[:2] - origin) / cell_m).astype(jnp.int32)
+        end, walked = walk(field, cell, cell_m, jnp.float32(step_length_m), moves)
+        moved = on & (walked > 0)
+        xy = jnp.where(moved, origin + (end.astype(jnp.float32) + 0.5) * cell_m, p[:2])
+        yaw = heading(p[:2], xy, p[2])
+        remaining = field[jnp.where(moved, end, cell)[0], jnp.where(moved, end, cell)[1]]
+        return jnp.concatenate([xy, yaw[None]]), jnp.where(moved, walked, 0.0), remaining
+
+    return jax.vmap(one)(scene_idx, origin_xy, pose, target_xy, radius_m, active)
+
+
+@partial(jax.jit, static_argnames=("cell_m",))
+def geodesic_to(reachable: jax.Array, scene_idx: jax.Array, sources: jax.Array, cell_m: float):
+    """Distance fields f32 [B, nx, ny] (m) to per-slot source cell masks bool [B, nx, ny] on
+    each slot's scene (for L* and the success distance of the metrics)."""
+    return jax.vmap(lambda s, src: distance_field(reachable[s], src, cell_m))(scene_idx, sources)

@@ -1,0 +1,62 @@
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from acejax.config import CameraConfig, MapConfig, SimConfig
+from acejax.mapping.state import init_map
+from acejax.run.bank import SceneBank, SceneKeyError
+from acejax.run.device import geodesic_to, navigate, observe
+
+SIM = SimConfig(camera=CameraConfig(width=64, height=64, views=4))
+
+
+@pytest.fixture(scope="module")
+def bank():
+    return SceneBank(["house-0", "house-1"], SIM)
+
+
+def _origins(bank, idx):
+    lo, hi = bank.bounds_lo[idx], bank.bounds_hi[idx]
+    return init_map((lo, hi), SIM.map)
+
+
+def test_bank_grid_matches_the_map_grid(bank):
+    maps = _origins(bank, np.array([0, 1]))
+    for s, scene in enumerate(bank.scenes):
+        assert scene.nav.spec.shape == maps.explored.shape[1:]
+        np.testing.assert_allclose(scene.nav.spec.origin, np.asarray(maps.origin[s, :2]), atol=1e-5)
+        snapped = scene.snap(scene.house.start_xy)
+        assert np.linalg.norm(snapped - scene.house.start_xy) <= 0.1
+        start = scene.nav.spec.to_cell(snapped)
+        assert scene.nav.reachable[start[0], start[1]]
+    with pytest.raises(SceneKeyError, match="procedural"):
+        SceneBank(["00800-TEEsavR23oF"])
+
+
+def test_observe_then_navigate(bank):
+    idx = jnp.array([0, 1, 0], jnp.int32)
+    maps = _origins(bank, np.asarray(idx))
+    starts = np.stack([bank.scenes[int(s)].snap(bank.scenes[int(s)].house.start_xy) for s in idx])
+    pose = jnp.asarray(np.c_[starts, np.zeros(3)], jnp.float32)
+    obs, maps, fr = observe(bank.boxes, maps, idx, pose, jnp.full((3,), 3.5), SIM.camera)
+    assert obs.depth.shape == (3, 4, 64, 64)
+    assert bool(np.asarray(maps.explored).any(axis=(1, 2)).all())
+    # go 1 m towards a reachable cell 3 m away (geodesically), on slot 0 and 2 only
+    s0 = bank.scenes[0].nav
+    cells = np.argwhere(s0.reachable)
+    origin = np.asarray(maps.origin[:, :2])
+    target = s0.spec.to_world(cells[len(cells) // 2])
+    targets = jnp.asarray(np.stack([target, target, target]), jnp.float32)
+    pose2, walked, remaining = navigate(bank.reachable, idx, jnp.asarray(origin), pose, targets,
+                                        jnp.zeros(3), jnp.array([True, False, True]),
+                                        cell_m=0.1, step_length_m=1.0)
+    w = np.asarray(walked)
+    assert 0.85 < w[0] <= 1.0 + 1e-6 and w[1] == 0.0
+    np.testing.assert_array_equal(np.asarray(pose2)[1], np.asarray(pose)[1])
+    # the geodesic distance to the target fell by exactly the walked length
+    src = np.zeros((3,) + s0.reachable.shape, bool)
+    c = s0.spec.to_cell(target)
+    src[:, c[0], c[1]] = True
+    field = np.asarray(geodesic_to(bank.reachable, idx, jnp.asarray(src), cell_m=0.1))
+    start_cell = s0.spec.to_cell(starts[0])
+    assert np.isclose(field[0][start_cell[0], start_cell[1]] - float(remaining[0]), w[0], atol=1e-4)
