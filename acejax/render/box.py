@@ -26,7 +26,6 @@ from functools import partial
 import jax
 import jax.numpy as jnp
 
-from acejax.render.camera import pixel_rays
 from acejax.render.shading import shade
 from acejax.render.types import BoxScene, Obs
 
@@ -34,6 +33,7 @@ _BIG = 3.0e38  # "no hit yet": finite, so an infinite t never ties with it
 _T_MIN = 1e-4  # metres of z-depth; hits closer than this are ignored
 _PLANE_MARGIN = 1e-3  # widen tile pyramids by this much (tangent units) against rounding
 _CHUNK = 16  # boxes per unrolled step when a tile tests every box
+_UNROLL = 32  # tile-list slots per unrolled step (longer chains stop fusing on XLA:CPU)
 
 
 def _inverse(d: jnp.ndarray) -> jnp.ndarray:
@@ -76,36 +76,63 @@ def _nearest(inv, rl, rh, ids, best, best_id):
     return best, best_id
 
 
-def _nearest_all(inv, rl, rh, best, best_id):
-    """As :func:`_nearest` over every box in index order: rl, rh [K, 3] (K a multiple of
-    _CHUNK, padding rows zero), scanned in chunks of ``_CHUNK`` unrolled boxes."""
-    k = rl.shape[0]
-    ids = jnp.arange(k, dtype=jnp.int32).reshape(-1, _CHUNK)
-    expand = (Ellipsis,) + (None,) * inv[0].ndim  # broadcast a chunk over the pixel axes
+def _nearest_scan(inv, rl, rh, ids, best, best_id, unroll):
+    """:func:`_nearest` over L candidates as a scan over chunks of ``unroll`` (XLA stops fusing
+    much longer unrolled chains); rl, rh [L, 3, ...], ids [L, ...]. Pads with empty slots."""
+    n = ids.shape[0]
+    if n <= unroll:
+        return _nearest(inv, rl, rh, ids, best, best_id)
+    pad = (-n) % unroll
+    if pad:
+        rl, rh = (jnp.concatenate([a, jnp.zeros((pad,) + a.shape[1:], a.dtype)]) for a in (rl, rh))
+        ids = jnp.concatenate([ids, jnp.zeros((pad,) + ids.shape[1:], ids.dtype)])
+    chunks = tuple(a.reshape((-1, unroll) + a.shape[1:]) for a in (rl, rh, ids))
 
     def body(carry, chunk):
-        crl, crh, cid = chunk
-        return _nearest(inv, crl[expand], crh[expand], cid[expand], *carry), None
+        return _nearest(inv, *chunk, *carry), None
 
-    chunks = (rl.reshape(-1, _CHUNK, 3), rh.reshape(-1, _CHUNK, 3), ids)
     (best, best_id), _ = jax.lax.scan(body, (best, best_id), chunks)
     return best, best_id
 
 
-def _pad_boxes(lo, hi, valid):
-    """Pad the box axis (second to last of lo/hi, last of valid) to a multiple of _CHUNK."""
-    k = lo.shape[-2]
-    pad = (-k) % _CHUNK
-    if pad == 0:
-        return lo, hi, valid
-    widths = [(0, 0)] * (lo.ndim - 2) + [(0, pad), (0, 0)]
-    return (jnp.pad(lo, widths), jnp.pad(hi, widths),
-            jnp.pad(valid, [(0, 0)] * (valid.ndim - 1) + [(0, pad)]))
+def _nearest_all(inv, rl, rh, best, best_id):
+    """As :func:`_nearest` over every box in index order: rl, rh [K, 3] (padding rows zero)."""
+    expand = (Ellipsis,) + (None,) * inv[0].ndim  # broadcast over the pixel axes
+    ids = jnp.arange(rl.shape[0], dtype=jnp.int32)
+    return _nearest_scan(inv, rl[expand], rh[expand], ids[expand], best, best_id, _CHUNK)
 
 
-def _world_rays(K, T_c2w, width, height):
-    """World ray directions [H, W, 3] with unit camera-frame z, so t is z-depth."""
-    return pixel_rays(K, width, height) @ T_c2w[:3, :3].T
+def _ray_dirs(K, T_c2w, u, v):
+    """World ray directions (x, y, z components, each of the broadcast shape of pixel
+    coordinates ``u``, ``v``) with unit camera-frame z, so the ray parameter t is z-depth.
+    Every code path builds its rays here, so they agree to the last bit."""
+    x = (u - K[0, 2]) / K[0, 0]
+    y = (v - K[1, 2]) / K[1, 1]
+    R = T_c2w[:3, :3]
+    return tuple(x * R[a, 0] + y * R[a, 1] + R[a, 2] for a in range(3))
+
+
+def _image_dirs(K, T_c2w, width, height):
+    """World ray directions of a whole image: 3 arrays [H, W]."""
+    u = jnp.arange(width, dtype=jnp.float32)[None, :]
+    v = jnp.arange(height, dtype=jnp.float32)[:, None]
+    return _ray_dirs(K, T_c2w, u, v)
+
+
+def _prefix_count(mask):
+    """Inclusive running count of True along the last axis, as int32 (a blocked cumsum by
+    exact small-integer matmuls; XLA's CPU cumsum is several times slower)."""
+    k = mask.shape[-1]
+    block = 32
+    kp = -(-k // block) * block
+    m = jnp.pad(mask, [(0, 0)] * (mask.ndim - 1) + [(0, kp - k)]).astype(jnp.float32)
+    m = m.reshape(mask.shape[:-1] + (kp // block, block))
+    hi = jax.lax.Precision.HIGHEST
+    within = jnp.matmul(m, jnp.triu(jnp.ones((block, block), jnp.float32)), precision=hi)
+    before = jnp.matmul(within[..., -1], jnp.triu(jnp.ones((kp // block,) * 2, jnp.float32), 1),
+                        precision=hi)
+    total = within + before[..., None]
+    return total.reshape(mask.shape[:-1] + (kp,))[..., :k].astype(jnp.int32)
 
 
 def _tile_planes(K, T_c2w, n_tiles, tile, axis):
@@ -150,23 +177,22 @@ def _view_tiled(lo, hi, valid, T_c2w, K, width_p, height_p, tile, capacity):
     rows = inside(_tile_planes(K, T_c2w, tv, tile, 1))  # [Tv, K]
     mask = rows[:, None, :] & cols[None, :, :] & v_s  # [Tv, Tu, K] in zlb order
 
-    # Compact each tile's surviving boxes, in zlb order, into `capacity` slots; slot
-    # `capacity` receives the first box that did not fit (its zlb bounds what was skipped).
-    rank = jnp.cumsum(mask, axis=-1, dtype=jnp.int32)
+    # Compact each tile's surviving boxes, in zlb order, into `capacity` slots, and find the
+    # first box that did not fit (its zlb bounds the depth of everything skipped).
+    rank = _prefix_count(mask)  # [Tv, Tu, K]
     count = rank[..., -1]
-    slot = jnp.where(mask & (rank <= capacity + 1), rank - 1, capacity + 1)
-    iv, iu = jnp.meshgrid(jnp.arange(tv), jnp.arange(tu), indexing="ij")
-    sel = jnp.zeros((tv, tu, capacity + 2), jnp.int32).at[
-        iv[..., None], iu[..., None], slot].set(jnp.arange(k_max, dtype=jnp.int32))
-    kept = sel[..., :capacity]
+    nth = jnp.arange(1, capacity + 2, dtype=jnp.int32)
+    find = lambda r: jnp.searchsorted(r, nth, side="left", method="scan_unrolled")
+    sel = jnp.minimum(jax.vmap(jax.vmap(find))(rank), k_max - 1).astype(jnp.int32)
     kept_valid = jnp.arange(capacity) < count[..., None]
-    cand = order[kept]  # [Tv, Tu, L] original box indices
+    cand = order[sel[..., :capacity]]  # [Tv, Tu, L] original box indices
     zlb_next = jnp.where(count > capacity, zlb_s[sel[..., capacity]], jnp.inf)
 
     # Pixels grouped per tile, [Tv, Tu, tile²], so a tile's candidates broadcast over them.
-    d = _world_rays(K, T_c2w, width_p, height_p).reshape(tv, tile, tu, tile, 3)
-    d = d.transpose(0, 2, 1, 3, 4).reshape(tv, tu, tile * tile, 3)
-    inv = tuple(_inverse(d[..., a]) for a in range(3))
+    p = jnp.arange(tile * tile)
+    u = (jnp.arange(tu)[:, None] * tile + p % tile).astype(jnp.float32)[None]  # [1, Tu, P]
+    v = (jnp.arange(tv)[:, None] * tile + p // tile).astype(jnp.float32)[:, None]  # [Tv, 1, P]
+    inv = tuple(_inverse(d) for d in _ray_dirs(K, T_c2w, u, v))
     # Slot axes first: [L, (3,) Tv, Tu, 1] broadcast over each tile's pixels.
     empty = ~kept_valid[..., None]
     rl_c = jnp.where(empty, 0.0, rl_all[cand])
@@ -174,8 +200,8 @@ def _view_tiled(lo, hi, valid, T_c2w, K, width_p, height_p, tile, capacity):
     slots_first = lambda x: jnp.moveaxis(x, (2, 3), (0, 1))[..., None]
     best = jnp.full((tv, tu, tile * tile), _BIG, jnp.float32)
     best_id = jnp.full((tv, tu, tile * tile), k_max, jnp.int32)
-    best, best_id = _nearest(inv, slots_first(rl_c), slots_first(rh_c),
-                             jnp.moveaxis(cand, 2, 0)[..., None], best, best_id)
+    best, best_id = _nearest_scan(inv, slots_first(rl_c), slots_first(rh_c),
+                                  jnp.moveaxis(cand, 2, 0)[..., None], best, best_id, _UNROLL)
     unsure = jnp.any(best >= zlb_next[..., None], axis=-1)
     untile = lambda x: x.reshape(tv, tu, tile, tile).transpose(0, 2, 1, 3).reshape(
         height_p, width_p)
@@ -188,19 +214,14 @@ def _resolve_overflow(lo, hi, valid, T_c2w, K, best, best_id, unsure, tile, batc
     lo, hi [N, K, 3], valid [N, K] per view; best, best_id [N, Hp, Wp]; unsure [N, Tv, Tu].
     """
     n, tv, tu = unsure.shape
-    lo, hi, valid = _pad_boxes(lo, hi, valid)
     k_max = lo.shape[1]
     j = jnp.arange(tile)
 
     def redo(view, row, col):
         o, R = T_c2w[view, :3, 3], T_c2w[view, :3, :3]
-        Kv = K[view]
-        u = (col * tile + j).astype(jnp.float32)
-        v = (row * tile + j).astype(jnp.float32)
-        x = jnp.broadcast_to(((u - Kv[0, 2]) / Kv[0, 0])[None, :], (tile, tile))
-        y = jnp.broadcast_to(((v - Kv[1, 2]) / Kv[1, 1])[:, None], (tile, tile))
-        d = jnp.stack([x, y, jnp.ones_like(x)], -1) @ R.T
-        inv = tuple(_inverse(d[..., a]) for a in range(3))
+        u = (col * tile + j).astype(jnp.float32)[None, :]
+        v = (row * tile + j).astype(jnp.float32)[:, None]
+        inv = tuple(_inverse(d) for d in _ray_dirs(K[view], T_c2w[view], u, v))
         b = jnp.full((tile, tile), _BIG, jnp.float32)
         bi = jnp.full((tile, tile), k_max, jnp.int32)
         keep = valid[view][:, None]
@@ -235,17 +256,32 @@ def _surface(lo, hi, rgb, instance, T_c2w, K, best, best_id, width, height):
     hit = best < _BIG
     box = jnp.where(hit, best_id, 0)
     o = T_c2w[:3, 3]
-    d = _world_rays(K, T_c2w, width, height)
-    inv = _inverse(d)
-    t1, t2 = (lo[box] - o) * inv, (hi[box] - o) * inv  # [H, W, 3]
-    t_in, t_out = jnp.minimum(t1, t2), jnp.maximum(t1, t2)
-    entered = jnp.max(t_in, -1) > _T_MIN
-    axis = jnp.where(entered, jnp.argmax(t_in, -1), jnp.argmin(t_out, -1))
-    onehot = jax.nn.one_hot(axis, 3, dtype=jnp.float32)
-    normal = -jnp.sign(jnp.sum(d * onehot, -1, keepdims=True)) * onehot  # faces the camera
+    d = _image_dirs(K, T_c2w, width, height)
+    # One gather per pixel of a packed per-box row: lo, hi, rgb, instance (exact in float32).
+    table = jnp.concatenate([lo - o, hi - o, rgb.astype(jnp.float32),
+                             instance[:, None].astype(jnp.float32)], 1)
+    row = table[box]  # [H, W, 10]
+    t_in, t_out = [], []
+    for a in range(3):
+        inv = _inverse(d[a])
+        t1, t2 = row[..., a] * inv, row[..., 3 + a] * inv
+        t_in.append(jnp.minimum(t1, t2))
+        t_out.append(jnp.maximum(t1, t2))
+    # The face crossed: the entry face (largest entry t), or for a ray starting inside the box
+    # the exit face (smallest exit t); its normal points against the ray.
+    entered = jnp.maximum(jnp.maximum(t_in[0], t_in[1]), t_in[2]) > _T_MIN
+    in0 = (t_in[0] >= t_in[1]) & (t_in[0] >= t_in[2])
+    in1 = ~in0 & (t_in[1] >= t_in[2])
+    out0 = (t_out[0] <= t_out[1]) & (t_out[0] <= t_out[2])
+    out1 = ~out0 & (t_out[1] <= t_out[2])
+    on0 = jnp.where(entered, in0, out0)
+    on1 = jnp.where(entered, in1, out1)
+    on = (on0, on1, ~on0 & ~on1)
+    normal = jnp.stack([jnp.where(on[a], -jnp.sign(d[a]), 0.0) for a in range(3)], -1)
     depth = jnp.where(hit, best, 0.0)
-    return (shade(rgb[box], normal, depth, hit), depth,
-            jnp.where(hit, instance[box], -1).astype(jnp.int32))
+    base = row[..., 6:9].astype(jnp.uint8)
+    return (shade(base, normal, depth, hit), depth,
+            jnp.where(hit, row[..., 9].astype(jnp.int32), -1))
 
 
 def _flatten_views(scene: BoxScene, scene_idx, T_c2w, K):
@@ -257,11 +293,24 @@ def _flatten_views(scene: BoxScene, scene_idx, T_c2w, K):
     return rows, T_c2w.reshape(B * V, 4, 4).astype(jnp.float32), K.reshape(B * V, 3, 3)
 
 
-def _finish(rows, T, K, best, best_id, B, V, width, height):
+def _map_views(fn, chunk, *args):
+    """``jax.vmap(fn)`` over the leading (view) axis of ``args``, ``chunk`` views at a time
+    (a sequential ``lax.map`` over chunks keeps a CPU's working set in cache); None: all."""
+    n = jax.tree.leaves(args)[0].shape[0]
+    if chunk is None or chunk >= n:
+        return jax.vmap(fn)(*args)
+    pad = (-n) % chunk
+    split = lambda a: jnp.concatenate([a, jnp.repeat(a[-1:], pad, 0)]).reshape(
+        (-1, chunk) + a.shape[1:])
+    out = jax.lax.map(lambda xs: jax.vmap(fn)(*xs), jax.tree.map(split, args))
+    return jax.tree.map(lambda a: a.reshape((-1,) + a.shape[2:])[:n], out)
+
+
+def _finish(rows, T, K, best, best_id, B, V, width, height, chunk):
     lo, hi, _, rgb, inst = rows
     crop = lambda a: a[:, :height, :width]
-    rgb_o, depth, instance = jax.vmap(partial(_surface, width=width, height=height))(
-        lo, hi, rgb, inst, T, K, crop(best), crop(best_id))
+    rgb_o, depth, instance = _map_views(partial(_surface, width=width, height=height), chunk,
+                                        lo, hi, rgb, inst, T, K, crop(best), crop(best_id))
     unflat = lambda a: a.reshape((B, V) + a.shape[1:])
     return Obs(rgb=unflat(rgb_o), depth=unflat(depth), instance=unflat(instance), K=unflat(K),
                T_c2w=unflat(T))
@@ -272,33 +321,42 @@ def default_tile(width: int, height: int) -> int:
     return 16 if max(width, height) <= 192 else 32
 
 
-@partial(jax.jit, static_argnames=("width", "height", "tile", "capacity", "overflow_batch"))
+def default_view_chunk() -> int | None:
+    """Views rendered together: 8 on a CPU (cache-sized), all of them on an accelerator."""
+    return 8 if jax.default_backend() == "cpu" else None
+
+
+@partial(jax.jit, static_argnames=("width", "height", "tile", "capacity", "overflow_batch",
+                                   "view_chunk"))
 def render_boxes(scene: BoxScene, scene_idx: jax.Array, T_c2w: jax.Array, K: jax.Array,
                  width: int, height: int, tile: int | None = None, capacity: int = 32,
-                 overflow_batch: int | None = None) -> Obs:
+                 overflow_batch: int | None = None, view_chunk: int | None = 0) -> Obs:
     """Render B×V views of box scenes.
 
     scene:     S packed scenes; scene_idx [B] int32, the scene of each slot.
     T_c2w:     [B, V, 4, 4] camera-to-world poses; K [3, 3] or [B, V, 3, 3] intrinsics.
     width, height: image size in pixels (static).
-    tile, capacity: tile side in pixels and boxes listed per tile (speed only, see module doc).
-    overflow_batch: tiles re-rendered exactly per step of the overflow loop (static).
+    Speed only (static; see the module doc): ``tile`` side in pixels (default
+    :func:`default_tile`), ``capacity`` boxes listed per tile, ``overflow_batch`` tiles redone
+    per step of the exact overflow loop, ``view_chunk`` views processed together (0: the
+    backend's default, :func:`default_view_chunk`; None: all).
     Returns Obs with rgb [B, V, H, W, 3], depth/instance [B, V, H, W], K, T_c2w.
     """
     B, V = T_c2w.shape[:2]
     tile = default_tile(width, height) if tile is None else tile
+    chunk = default_view_chunk() if view_chunk == 0 else view_chunk
     width_p, height_p = -(-width // tile) * tile, -(-height // tile) * tile
     rows, T, Kf = _flatten_views(scene, scene_idx, T_c2w, K)
     lo, hi, valid = rows[:3]
-    best, best_id, unsure = jax.vmap(partial(
-        _view_tiled, width_p=width_p, height_p=height_p, tile=tile, capacity=capacity))(
+    best, best_id, unsure = _map_views(partial(
+        _view_tiled, width_p=width_p, height_p=height_p, tile=tile, capacity=capacity), chunk,
         lo, hi, valid, T, Kf)
     n_tiles = unsure.size
     if overflow_batch is None:
         overflow_batch = max(4, n_tiles // 256)
     best, best_id = _resolve_overflow(lo, hi, valid, T, Kf, best, best_id, unsure, tile,
                                       min(overflow_batch, n_tiles))
-    return _finish(rows, T, Kf, best, best_id, B, V, width, height)
+    return _finish(rows, T, Kf, best, best_id, B, V, width, height, chunk)
 
 
 @partial(jax.jit, static_argnames=("width", "height"))
@@ -311,8 +369,8 @@ def render_boxes_reference(scene: BoxScene, scene_idx: jax.Array, T_c2w: jax.Arr
 
     def view(lo, hi, valid, T, K):
         o = T[:3, 3]
-        inv = _inverse(_world_rays(K, T, width, height))[..., None, :]  # [H, W, 1, 3]
-        t1, t2 = (lo - o) * inv, (hi - o) * inv  # [H, W, K, 3]
+        inv = jnp.stack([_inverse(d) for d in _image_dirs(K, T, width, height)], -1)
+        t1, t2 = (lo - o) * inv[..., None, :], (hi - o) * inv[..., None, :]  # [H, W, K, 3]
         tn = jnp.max(jnp.minimum(t1, t2), -1)
         tf = jnp.min(jnp.maximum(t1, t2), -1)
         t = jnp.where(tn > _T_MIN, tn, tf)
@@ -322,4 +380,4 @@ def render_boxes_reference(scene: BoxScene, scene_idx: jax.Array, T_c2w: jax.Arr
         return jnp.where(jnp.isfinite(best), best, _BIG), best_id
 
     best, best_id = jax.vmap(view)(rows[0], rows[1], rows[2], T, Kf)
-    return _finish(rows, T, Kf, best, best_id, B, V, width, height)
+    return _finish(rows, T, Kf, best, best_id, B, V, width, height, None)
