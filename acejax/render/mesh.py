@@ -28,6 +28,7 @@ from acejax.world.types import BoxSet
 from kernels.mesh_raycast import raycast_views_jax
 
 MAX_DEPTH_M = 1.0e6  # the ray cast searches this far; scenes are far smaller
+UNCOLOURED_RGB = (160, 160, 160)  # base colour of meshes that carry no face colours
 
 
 @dataclass(frozen=True)
@@ -68,6 +69,7 @@ class MeshScene:
 
 
 _LIVE: dict[int, wp.Mesh] = {}  # mesh id -> wp.Mesh kept alive for the kernels
+_IN_FLIGHT: dict[int, list[jax.Array]] = {}  # mesh id -> outputs of renders not yet finished
 _LIVE_LOCK = threading.Lock()
 
 
@@ -85,7 +87,7 @@ def _check_mesh(m: TriangleMesh, name: str) -> None:
     if np.asarray(m.face_instance).shape != (nf,):
         raise SceneError(f"{name}.face_instance: expected shape ({nf},), got "
                          f"{np.asarray(m.face_instance).shape}")
-    if np.asarray(m.face_rgb).shape != (nf, 3):
+    if m.face_rgb is not None and np.asarray(m.face_rgb).shape != (nf, 3):
         raise SceneError(f"{name}.face_rgb: expected shape ({nf}, 3), got "
                          f"{np.asarray(m.face_rgb).shape}")
 
@@ -97,7 +99,11 @@ def default_warp_device() -> str:
 
 def pack_meshes(meshes: list[TriangleMesh], device: str | None = None) -> MeshScene:
     """Build a BVH per mesh on Warp ``device`` (default: JAX's backend) and pack them into one
-    ``MeshScene`` (scene s = ``meshes[s]``). Call :func:`release_meshes` when done."""
+    ``MeshScene`` (scene s = ``meshes[s]``). Call :func:`release_meshes` when done.
+
+    Any object with the four fields of :class:`TriangleMesh` will do (e.g. the
+    ``acejax.world.mesh.SceneMesh`` of a loaded GLB/PLY/OBJ); a ``face_rgb`` of None renders as
+    ``UNCOLOURED_RGB``."""
     if len(meshes) == 0:
         raise SceneError("pack_meshes: meshes is empty")
     for s, m in enumerate(meshes):
@@ -116,18 +122,31 @@ def pack_meshes(meshes: list[TriangleMesh], device: str | None = None) -> MeshSc
         offsets.append(total)
         total += len(m.faces)
         inst.append(np.asarray(m.face_instance, np.int32))
-        rgb.append(np.asarray(m.face_rgb, np.uint8))
+        rgb.append(np.full((len(m.faces), 3), UNCOLOURED_RGB, np.uint8) if m.face_rgb is None
+                   else np.asarray(m.face_rgb, np.uint8))
     return MeshScene(mesh_ids=jnp.asarray(np.array(ids, np.uint32)),
                      face_offset=jnp.asarray(np.array(offsets, np.int32)),
                      face_instance=jnp.asarray(np.concatenate(inst)),
                      face_rgb=jnp.asarray(np.concatenate(rgb)))
 
 
+def _ids(scene: MeshScene) -> list[int]:
+    return [(int(hi) << 32) | int(lo) for hi, lo in np.asarray(scene.mesh_ids).tolist()]
+
+
 def release_meshes(scene: MeshScene) -> None:
-    """Free the ``wp.Mesh`` objects of ``scene``; it must not be rendered afterwards."""
-    for hi, lo in np.asarray(scene.mesh_ids).tolist():
-        with _LIVE_LOCK:
-            _LIVE.pop((int(hi) << 32) | int(lo), None)
+    """Free the ``wp.Mesh`` objects of ``scene``; it must not be rendered afterwards.
+
+    JAX dispatches asynchronously, so a render may still be running: this waits for every
+    eager :func:`render_mesh` call on these meshes to finish first. Renders traced inside an
+    outer ``jax.jit`` cannot be tracked; block on their results before releasing."""
+    ids = _ids(scene)
+    with _LIVE_LOCK:
+        pending = [a for i in ids for a in _IN_FLIGHT.pop(i, [])]
+    jax.block_until_ready(pending)
+    with _LIVE_LOCK:
+        for i in ids:
+            _LIVE.pop(i, None)
 
 
 def boxes_to_mesh(boxes: BoxSet) -> TriangleMesh:
@@ -148,14 +167,25 @@ def boxes_to_mesh(boxes: BoxSet) -> TriangleMesh:
                         face_rgb=np.repeat(np.asarray(boxes.rgb, np.uint8), 12, axis=0))
 
 
-@partial(jax.jit, static_argnames=("width", "height"))
 def render_mesh(scene: MeshScene, scene_idx: jax.Array, T_c2w: jax.Array, K: jax.Array,
                 width: int, height: int) -> Obs:
-    """Render B×V views of mesh scenes (same contract as ``render_boxes``).
+    """Render B×V views of mesh scenes (same contract as ``render_boxes``); jit-compiled.
 
     scene: S packed meshes; scene_idx [B] int32; T_c2w [B, V, 4, 4]; K [3, 3] or [B, V, 3, 3].
     Returns Obs with rgb [B, V, H, W, 3], depth/instance [B, V, H, W], K, T_c2w.
     """
+    obs = _render_mesh(scene, scene_idx, T_c2w, K, width, height)
+    if not isinstance(obs.depth, jax.core.Tracer):  # eager call: remember it until it is done
+        with _LIVE_LOCK:
+            for i in _ids(scene):
+                running = [a for a in _IN_FLIGHT.get(i, []) if not a.is_ready()]
+                _IN_FLIGHT[i] = running + [obs.depth]
+    return obs
+
+
+@partial(jax.jit, static_argnames=("width", "height"))
+def _render_mesh(scene: MeshScene, scene_idx: jax.Array, T_c2w: jax.Array, K: jax.Array,
+                 width: int, height: int) -> Obs:
     B, V = T_c2w.shape[:2]
     N = B * V
     K = jnp.broadcast_to(jnp.asarray(K, jnp.float32), (B, V, 3, 3)).reshape(N, 3, 3)

@@ -7,7 +7,6 @@ Obs[B, V]``: ``acejax.render.box.render_boxes`` (box scenes, pure JAX) and
 
 from __future__ import annotations
 
-from functools import partial
 from typing import Any, Protocol
 
 import jax
@@ -39,12 +38,6 @@ def panorama_poses(poses_xy_yaw: jax.Array, cam: CameraConfig) -> jax.Array:
     return camera_pose(xy, yaws, cam.height_m, cam.tilt_deg)
 
 
-@partial(jax.jit, static_argnames=("renderer", "cam"))
-def _panorama(renderer, scene, poses_xy_yaw, scene_idx, cam):
-    T = panorama_poses(poses_xy_yaw, cam)
-    return renderer(scene, scene_idx, T, camera_intrinsics(cam), cam.width, cam.height)
-
-
 def render_panorama(renderer: Renderer, scene, poses_xy_yaw: jax.Array, cam: CameraConfig,
                     scene_idx: jax.Array | None = None) -> Obs:
     """Obs [B, V] of the panoramic capture (``cam.views`` yaws evenly spaced from each pose's
@@ -55,4 +48,6 @@ def render_panorama(renderer: Renderer, scene, poses_xy_yaw: jax.Array, cam: Cam
         if scene.num_scenes != 1:
             raise ValueError(f"scene_idx: required when the scene holds {scene.num_scenes} scenes")
         scene_idx = jnp.zeros((B,), jnp.int32)
-    return _panorama(renderer, scene, poses_xy_yaw, jnp.asarray(scene_idx, jnp.int32), cam)
+    T = panorama_poses(poses_xy_yaw, cam)
+    return renderer(scene, jnp.asarray(scene_idx, jnp.int32), T, camera_intrinsics(cam),
+                    cam.width, cam.height)

@@ -103,3 +103,46 @@ def test_pack_meshes_rejects_malformed_meshes():
         mesh_mod.pack_meshes([TriangleMesh(**{**ok, "face_rgb": np.zeros((2, 3), np.uint8)})])
     with pytest.raises(SceneError, match=r"meshes\[0\]\.vertices"):
         mesh_mod.pack_meshes([TriangleMesh(**{**ok, "vertices": v[:, :2]})])
+
+
+def test_exported_glb_renders_like_the_house_boxes(tmp_path):
+    # The agreement check: a procedural house through the box renderer, and the same
+    # house exported to GLB, loaded back and drawn by the Warp mesh renderer.
+    from acejax.render.bench import sample_poses
+    from acejax.world.house import generate_house
+    from acejax.world.mesh import export_glb, load_scene_mesh
+
+    house = generate_house(3)
+    path = tmp_path / "house.glb"
+    export_glb(house, path)
+    loaded = load_scene_mesh(path)
+    meshes = mesh_mod.pack_meshes([loaded])
+    try:
+        poses = np.concatenate([[[*house.start_xy, house.start_yaw]], sample_poses(house, 3, 1)])
+        T = poses_c2w(poses.astype(np.float32), views=4)
+        idx = jnp.zeros(len(poses), jnp.int32)
+        a = render_boxes(pack_scenes([house.boxes]), idx, T, K, W, H)
+        b = mesh_mod.render_mesh(meshes, idx, T, K, W, H)
+    finally:
+        mesh_mod.release_meshes(meshes)
+    hit = np.asarray(a.depth) > 0
+    assert hit.mean() > 0.95
+    close = np.abs(np.asarray(a.depth) - np.asarray(b.depth)) < 0.01
+    assert close[hit].mean() >= 0.99
+    assert (np.asarray(a.instance) == np.asarray(b.instance))[hit].mean() >= 0.99
+    assert len(np.unique(np.asarray(a.instance))) > 10
+
+
+def test_release_waits_for_renders_still_running():
+    # JAX dispatches asynchronously: freeing the BVH under a running kernel would crash.
+    mesh = mesh_mod.boxes_to_mesh(two_rooms())
+    T = poses_c2w(POSES, views=4)
+    idx = jnp.zeros(len(POSES), jnp.int32)
+    scene = mesh_mod.pack_meshes([mesh])
+    obs = mesh_mod.render_mesh(scene, idx, T, K, W, H)
+    mesh_mod.release_meshes(scene)
+    again = mesh_mod.pack_meshes([mesh])
+    try:
+        np.testing.assert_array_equal(obs.depth, mesh_mod.render_mesh(again, idx, T, K, W, H).depth)
+    finally:
+        mesh_mod.release_meshes(again)
