@@ -120,6 +120,10 @@ class CameraConfig:
     width: int = 128
     height: int = 128
     prompt_size: int = 360  # images sent to VLM prompts are resized to 360x360
+    # Resolution of the camera the VLM's images come from (the paper's 1280²): render keys
+    # name it, so a Crop+ shows what a crop of a 1280² frame shows at prompt size, while
+    # mapping renders at width x height.
+    source_size: int = 1280
     views: int = 4  # V views of the panoramic capture per step, evenly spaced in yaw
     max_depth_m: float = 10.0
 

@@ -1,4 +1,5 @@
-"""Device side of one batched decision step: observe (render + map) and move.
+"""Device side of one batched decision step: observe (render + map), remember (detect, object
+and snapshot memories), move, and refill finished slots.
 
 Everything here is pure, batched over B slots, jit-compiled once per run configuration; the
 host driver (acejax.run.driver) calls these between its VLM rounds. The navigable grids live on
@@ -14,10 +15,15 @@ import jax.numpy as jnp
 
 from acejax.config import CameraConfig
 from acejax.mapping.frontiers import Frontiers
+from acejax.memory.objects import ObjectMemory
+from acejax.memory.objects import update as update_objects
+from acejax.memory.snapshots import SnapshotMemory
+from acejax.memory.snapshots import update as update_snapshots
+from acejax.perception.detector import DetectorScene, detect_views, view_ids
 from acejax.mapping.state import MapState
 from acejax.mapping.step import map_step
 from acejax.render.box import render_boxes
-from acejax.render.camera import camera_intrinsics
+from acejax.render.camera import camera_intrinsics, panorama_yaws
 from acejax.render.renderer import panorama_poses
 from acejax.render.types import BoxScene, Obs
 from acejax.run.navigate import heading, max_moves_for, walk
@@ -87,3 +93,35 @@ def geodesic_to(reachable: jax.Array, scene_idx: jax.Array, sources: jax.Array, 
     """Distance fields f32 [B, nx, ny] (m) to per-slot source cell masks bool [B, nx, ny] on
     each slot's scene (for L* and the success distance of the metrics)."""
     return jax.vmap(lambda s, src: distance_field(reachable[s], src, cell_m))(scene_idx, sources)
+
+
+@partial(jax.jit, static_argnames=("views",), donate_argnums=(1, 2))
+def remember(labels: DetectorScene, objects: ObjectMemory, snapshots: SnapshotMemory, obs: Obs,
+             scene_idx: jax.Array, pose: jax.Array, step: jax.Array, views: int):
+    """Detect objects in the step's views, fuse them into O_t (Eq. 3) and rebuild S_t by set
+    cover (Algorithm 1 lines 3-4). obs [B, V]; step i32 [B]. Returns (objects, snapshots,
+    detections [B, V])."""
+    det = detect_views(labels, scene_idx, obs.instance, view_ids(scene_idx, obs.T_c2w))
+    H, W = obs.depth.shape[-2:]
+
+    def one(mem, snap, d, depth, K, T, p, t):
+        mem, assigned = update_objects(mem, d, depth, K, T, t)
+        xy = jnp.broadcast_to(p[:2], (views, 2))
+        yaw = panorama_yaws(p[2], views)
+        area = d.area.astype(jnp.float32) / float(H * W)
+        snap = update_snapshots(snap, mem, assigned, area, xy, yaw, T, t)
+        return mem, snap
+
+    objects, snapshots = jax.vmap(one)(objects, snapshots, det, obs.depth, obs.K, obs.T_c2w,
+                                       pose, step)
+    return objects, snapshots, det
+
+
+@jax.jit
+def refill(old, fresh_values, fresh: jax.Array):
+    """Slots where ``fresh`` [B] is True take ``fresh_values`` (a state pytree of the same
+    structure, leaves with a leading B); the others keep ``old`` (continuous batching)."""
+    def pick(new, cur):
+        return jnp.where(fresh.reshape((-1,) + (1,) * (cur.ndim - 1)), new, cur)
+
+    return jax.tree_util.tree_map(pick, fresh_values, old)

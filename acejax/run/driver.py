@@ -1,0 +1,547 @@
+"""The batched evaluation loop: B slots, continuous batching, checkpoints and durable results.
+
+One decision step for all running slots (paper Algorithm 1, batched):
+
+    device  observe    render V views, TSDF/2-D maps, coverage C_t, frontiers with κ
+    device  remember   detect, object memory O_t, snapshot memory S_t; keys needing ℓ
+    host    think      each slot's agent: evidence probing, then r/h/ℓ of its frontiers,
+                       in VLM rounds shared by all slots (one queue call per round)
+    device  decide     Eq. 17 for the pending key, then Eq. 15-31 and the argmax
+    device  navigate   along the ground-truth shortest path, ≤ step length
+    host    finish     metrics of stopped (sub)tasks, records, refill freed slots
+
+The host boundary is crossed with numpy arrays once per phase. A slot that finishes takes the
+next job at once (``refill``); idle slots at the end compute but are masked. Every finished
+job is appended to ``episodes.jsonl``; device and host state are checkpointed every N steps,
+and a resumed run skips the jobs already recorded, so no job is lost or repeated.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from acejax.config import ACEConfig, SimConfig
+from acejax.eval.metrics import llm_match, path_efficiency
+from acejax.mapping.state import MapState, init_map
+from acejax.memory.objects import ObjectMemory
+from acejax.memory.snapshots import SnapshotMemory
+from acejax.perception.detector import LABELS, detector_scene
+from acejax.perception.queue import VLMQueue
+from acejax.perception.render_keys import RenderKey
+from acejax.policy.decision import (FrontierInputs, decide_batch, new_state,
+                                    place_type_requests_batch, record_outcome_batch, reset_slots)
+from acejax.policy.params import ACEParams
+from acejax.run import device
+from acejax.run.agent import APPROACH_RADIUS_M, DONE, EXPLORE, SlotAgent, SlotView, StepPlan
+from acejax.run.bank import SceneBank
+from acejax.run.checkpoint import Checkpoints
+from acejax.run.jobs import Job
+from acejax.run.records import RecordWriter, read_records
+from acejax.tasks.navigation import instance_id_of
+
+
+@jax.tree_util.register_dataclass
+@dataclass(frozen=True)
+class SlotsState:
+    """Device state of B slots (every leaf has a leading B)."""
+
+    pose: jax.Array  # f32 [B, 3] (x, y, yaw)
+    scene: jax.Array  # i32 [B]
+    maps: MapState
+    status: object  # FrontierStatus [B] (R_t)
+    history: object  # History [B] (H_t)
+    objects: ObjectMemory
+    snapshots: SnapshotMemory
+    params: ACEParams
+
+
+@dataclass
+class RunSettings:
+    batch: int = 8
+    budget_eqa: int = 50  # decision steps per EQA question (3D-Mem's protocol)
+    budget_goal: int = 50  # decision steps per navigation (sub)task
+    checkpoint_every: int = 10  # steps
+    record_decisions: bool = True
+    progress: bool = True
+
+
+@dataclass
+class _Slot:
+    """Host bookkeeping of one running job (JSON-serialisable but for ``field``)."""
+
+    job: Job
+    agent: SlotAgent
+    t: int = 0  # decision step of the current (sub)task
+    path_m: float = 0.0  # walked in the current (sub)task
+    walked_last: float = 0.0  # walked by the last navigate (closes the pending decision)
+    remaining: float = math.inf
+    start_xy: list = field(default_factory=list)  # where the current (sub)task started
+    trajectory: list = field(default_factory=list)
+    decisions: list = field(default_factory=list)
+    vlm: dict = field(default_factory=dict)
+    shortest_m: float | None = None
+    field: np.ndarray | None = None  # geodesic metres to the (sub)task's goal view points
+
+    def to_json(self) -> dict:
+        return {"job": self.job.job_id, "agent": self.agent.to_json(), "t": self.t,
+                "path_m": self.path_m, "walked_last": self.walked_last,
+                "remaining": None if not math.isfinite(self.remaining) else self.remaining,
+                "start_xy": self.start_xy, "trajectory": self.trajectory,
+                "decisions": self.decisions, "vlm": self.vlm, "shortest_m": self.shortest_m}
+
+
+def _r(x, nd: int = 5):
+    """Round floats for records (results are compared bit-for-bit across runs)."""
+    if isinstance(x, (list, tuple)):
+        return [_r(v, nd) for v in x]
+    if isinstance(x, (float, np.floating)):
+        v = float(x)
+        return round(v, nd) if math.isfinite(v) else (None if math.isnan(v) else ("inf" if v > 0 else "-inf"))
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, np.ndarray):
+        return _r(x.tolist(), nd)
+    return x
+
+
+class Evaluator:
+    """Runs ``jobs`` (each naming one of ``configs``) through B slots with ``queue``."""
+
+    def __init__(self, jobs: list[Job], configs: list[ACEConfig], queue: VLMQueue,
+                 bank: SceneBank, sim: SimConfig, out_dir, settings: RunSettings = RunSettings()):
+        ids = [j.job_id for j in jobs]
+        if len(set(ids)) != len(ids):
+            raise ValueError("jobs: job ids must be unique")
+        self.jobs = {j.job_id: j for j in jobs}
+        self.order = ids
+        self.configs = configs
+        self.queue, self.bank, self.sim, self.settings = queue, bank, sim, settings
+        self.out = Path(out_dir)
+        self.out.mkdir(parents=True, exist_ok=True)
+        self.B = settings.batch
+        self.labels = detector_scene([s.house for s in bank.scenes])
+        self.slots: list[_Slot | None] = [None] * self.B
+        self.cursor = 0
+        self.global_step = 0
+        self.done_ids: set[str] = set()
+        self.state = self._blank_state([0] * self.B, [0] * self.B)
+        self._t0 = time.time()
+        self._steps_timed = 0
+
+    # ------------------------------------------------------------------ state
+
+    def _blank_state(self, scene_idx, config_idx) -> SlotsState:
+        B, cam = self.B, self.sim.camera
+        lo = self.bank.bounds_lo[np.asarray(scene_idx)]
+        hi = self.bank.bounds_hi[np.asarray(scene_idx)]
+        status, history = new_state(B)
+        return SlotsState(
+            pose=jnp.zeros((B, 3), jnp.float32), scene=jnp.asarray(scene_idx, jnp.int32),
+            maps=init_map((lo, hi), self.sim.map), status=status, history=history,
+            objects=ObjectMemory.empty(batch=B),
+            snapshots=SnapshotMemory.empty(batch=B),
+            params=ACEParams.from_configs([self.configs[c] for c in config_idx], self.sim.map))
+
+    def _scene_of(self, job: Job) -> int:
+        return self.bank.index[job.scene]
+
+    # ------------------------------------------------------------------ jobs
+
+    def _next_job(self) -> Job | None:
+        while self.cursor < len(self.order):
+            job = self.jobs[self.order[self.cursor]]
+            self.cursor += 1
+            if job.job_id not in self.done_ids:
+                return job
+        return None
+
+    def _fill(self, free: list[int]) -> None:
+        """Put the next jobs into the free slots (one refill for all of them)."""
+        fresh = np.zeros(self.B, bool)
+        scene_idx = np.asarray(self.state.scene).copy()
+        config_idx = [0] * self.B
+        pose = np.asarray(self.state.pose).copy()
+        for b in free:
+            job = self._next_job()
+            if job is None:
+                self.slots[b] = None
+                continue
+            scene = self.bank[job.scene]
+            xy = scene.snap(job.start_xy)
+            agent = SlotAgent(job, self.configs[job.config_index], self.sim.camera)
+            self.slots[b] = _Slot(job, agent, start_xy=[float(xy[0]), float(xy[1])],
+                                  trajectory=[[_r(float(xy[0]), 3), _r(float(xy[1]), 3)]])
+            fresh[b] = True
+            scene_idx[b] = self._scene_of(job)
+            config_idx[b] = job.config_index
+            pose[b] = [xy[0], xy[1], job.start_yaw]
+        if not fresh.any():
+            return
+        blank = self._blank_state(scene_idx, config_idx)
+        blank = SlotsState(pose=jnp.asarray(pose, jnp.float32), scene=blank.scene,
+                           maps=blank.maps, status=blank.status, history=blank.history,
+                           objects=blank.objects, snapshots=blank.snapshots, params=blank.params)
+        self.state = device.refill(self.state, blank, jnp.asarray(fresh))
+        for b in np.flatnonzero(fresh):
+            self._start_subtask(int(b))
+
+    def _goal_cells(self, slot: _Slot) -> np.ndarray:
+        scene = self.bank[slot.job.scene]
+        if slot.job.answer_oriented:
+            ids = [int(i) for i in slot.job.question.evidence_ids]
+        else:
+            ids = [instance_id_of(n) for n in slot.job.goals[slot.agent.subtask].instance_ids]
+        return scene.view_point_cells(ids)
+
+    def _start_subtask(self, b: int) -> None:
+        """Geodesic field to the (sub)task's goal view points: L* now, success at the stop."""
+        slot = self.slots[b]
+        cells = self._goal_cells(slot)
+        nav = self.bank[slot.job.scene].nav
+        src = np.zeros((1,) + nav.reachable.shape, bool)
+        if len(cells):
+            src[0, cells[:, 0], cells[:, 1]] = True
+        slot.field = np.asarray(device.geodesic_to(
+            self.bank.reachable, jnp.asarray([self._scene_of(slot.job)], jnp.int32),
+            jnp.asarray(src), cell_m=self.sim.map.voxel_m))[0]
+        d = self._field_at(slot, slot.start_xy)
+        slot.shortest_m = d if math.isfinite(d) else None
+        if slot.job.answer_oriented and slot.job.question.reference_path_m is not None:
+            slot.shortest_m = float(slot.job.question.reference_path_m)
+
+    def _field_at(self, slot: _Slot, xy) -> float:
+        c = self.bank[slot.job.scene].nav.spec.to_cell(np.asarray(xy, np.float32))
+        return float(slot.field[c[0], c[1]])
+
+    # ------------------------------------------------------------------ VLM rounds
+
+    def _run_rounds(self, gens: dict) -> dict:
+        """Drive the slots' generators in lockstep; each round is one queue call."""
+        results, asks = {}, {}
+
+        def advance(b, send):
+            try:
+                asks[b] = gens[b].send(send)
+            except StopIteration as stop:
+                results[b] = stop.value
+                asks.pop(b, None)
+
+        for b in list(gens):
+            advance(b, None)
+        while asks:
+            order = sorted(asks)
+            flat = [r for b in order for r in asks[b]]
+            resps = self.queue.answer(flat)
+            k = 0
+            for b in order:
+                n = len(asks[b])
+                mine = resps[k:k + n]
+                k += n
+                vlm = self.slots[b].vlm
+                for resp in mine:
+                    vlm[resp.kind] = vlm.get(resp.kind, 0) + 1
+                    if not resp.reliable:
+                        vlm["fallbacks"] = vlm.get("fallbacks", 0) + 1
+                advance(b, mine)
+        return results
+
+    # ------------------------------------------------------------------ one step
+
+    def _views(self, obs, fr, need_place, active) -> dict[int, SlotView]:
+        cam = self.sim.camera
+        pose = np.asarray(self.state.pose)
+        depth = np.asarray(obs.depth)
+        T = np.asarray(obs.T_c2w)
+        K = np.asarray(obs.K)[0, 0]
+        valid, centroid = np.asarray(fr.valid), np.asarray(fr.centroid)
+        need = np.asarray(need_place)
+        ob = self.state.objects
+        o_valid, o_label = np.asarray(ob.valid), np.asarray(ob.label)
+        o_pos, o_conf = np.asarray(ob.position), np.asarray(ob.confidence)
+        sn = self.state.snapshots
+        s_valid, s_xy, s_yaw = np.asarray(sn.valid), np.asarray(sn.xy), np.asarray(sn.yaw)
+        s_step, s_assigned = np.asarray(sn.step), np.asarray(sn.assigned)
+        det_valid, det_label = self._last_det
+        out = {}
+        for b in active:
+            slot = self.slots[b]
+            scene, src = slot.job.scene, cam.source_size
+            yaws = pose[b, 2] + np.arange(cam.views) * (2 * math.pi / cam.views)
+            view_keys = [RenderKey.from_pose(scene, pose[b, :2], y, cam, width=src, height=src)
+                         for y in yaws]
+            snaps, new = [], []
+            for k in np.flatnonzero(s_valid[b]):
+                key = RenderKey.from_pose(scene, s_xy[b, k], float(s_yaw[b, k]), cam,
+                                          width=src, height=src)
+                snaps.append((key, [int(i) for i in np.flatnonzero(s_assigned[b, k])]))
+                new.append(bool(s_step[b, k] == slot.t))
+            labels = [LABELS[l] if v and l >= 0 else None for v, l in zip(o_valid[b], o_label[b])]
+            detected = [LABELS[l] for v, l in zip(det_valid[b].ravel(), det_label[b].ravel())
+                        if v and l >= 0]
+            out[b] = SlotView(
+                step=slot.t, pose=pose[b], view_keys=view_keys, depth=depth[b], K=K, T_c2w=T[b],
+                frontier_valid=valid[b], frontier_centroid=centroid[b], need_place=need[b],
+                snapshots=snaps, new_snapshot=new, object_valid=o_valid[b], object_label=labels,
+                object_position=o_pos[b], object_confidence=o_conf[b], detected=detected,
+                remaining_m=slot.remaining)
+        return out
+
+    def step(self) -> None:
+        """One decision step of every running slot."""
+        active = [b for b in range(self.B) if self.slots[b] is not None]
+        st = self.state
+        t = jnp.asarray([s.t if s else 0 for s in self.slots], jnp.int32)
+        cov = st.params.coverage_range_m
+        obs, maps, fr = device.observe(self.bank.boxes, st.maps, st.scene, st.pose, cov,
+                                       self.sim.camera)
+        objects, snapshots, det = device.remember(self.labels, st.objects, st.snapshots, obs,
+                                                  st.scene, st.pose, t, self.sim.camera.views)
+        self._last_det = (np.asarray(det.valid), np.asarray(det.label))
+        need_place = place_type_requests_batch(st.params, st.status, fr.valid, fr.centroid,
+                                               fr.direction, t)
+        self.state = st = SlotsState(st.pose, st.scene, maps, st.status, st.history, objects,
+                                     snapshots, st.params)
+        views = self._views(obs, fr, need_place, active)
+        plans: dict[int, StepPlan] = self._run_rounds(
+            {b: self.slots[b].agent.think(views[b]) for b in active})
+
+        # Algorithm 1 lines 10-13 (Eq. 17) and 14-22 (Eq. 15-31), all slots at once.
+        B = self.B
+        pending = np.array([bool(s and s.agent.pending) for s in self.slots])
+        decisive = np.array([bool(plans[b].decisive) if b in plans else False for b in range(B)])
+        walked = np.array([s.walked_last if s else 0.0 for s in self.slots], np.float32)
+        status, history = record_outcome_batch(st.status, st.history, st.pose[:, :2],
+                                               jnp.asarray(walked), jnp.asarray(decisive & pending))
+        explore = np.zeros(B, bool)
+        M = fr.valid.shape[1]
+        r, h = np.zeros((B, M), np.float32), np.zeros((B, M), np.float32)
+        place = np.full((B, M), -1, np.int32)
+        ext = np.full(B, -1, np.int32)
+        for b in active:
+            p = plans[b]
+            self.slots[b].agent.pending = False
+            if not p.stop and p.target is None:
+                explore[b] = True
+                r[b], h[b], place[b], ext[b] = p.r, p.h, p.place, p.external_choice
+        inputs = FrontierInputs(valid=fr.valid & jnp.asarray(explore)[:, None],
+                                centroid=fr.centroid, direction=fr.direction,
+                                next_pos=fr.target_xy, r=jnp.asarray(r), h=jnp.asarray(h),
+                                place=jnp.asarray(place), kappa=fr.kappa)
+        status, history, dec = decide_batch(st.params, status, history, inputs, st.pose[:, :2], t,
+                                            jnp.asarray(ext))
+        self.state = st = SlotsState(st.pose, st.scene, st.maps, status, history, st.objects,
+                                     st.snapshots, st.params)
+
+        # Targets, stops and budgets.
+        chosen = np.asarray(dec.chosen)
+        none = np.asarray(dec.none_selectable)
+        target_xy = np.asarray(fr.target_xy)
+        goal = np.zeros((B, 2), np.float32)
+        radius = np.zeros(B, np.float32)
+        moving = np.zeros(B, bool)
+        stops: dict[int, StepPlan] = {}
+        dec_np = jax.tree_util.tree_map(np.asarray, dec) if self.settings.record_decisions else None
+        for b in active:
+            slot, p = self.slots[b], plans[b]
+            if p.stop:
+                stops[b] = p
+                continue
+            if p.target is not None:
+                goal[b], radius[b], moving[b] = p.target, APPROACH_RADIUS_M, True
+            elif not none[b]:
+                goal[b], moving[b] = target_xy[b, chosen[b]], True
+                slot.agent.pending = True
+                if dec_np is not None:
+                    slot.decisions.append(self._decision_record(dec_np, b, slot.agent.subtask))
+            else:
+                stops[b] = StepPlan(stop=True)  # nothing left to explore
+        pose, walked_now, remaining = device.navigate(
+            self.bank.reachable, st.scene, st.maps.origin[:, :2], st.pose, jnp.asarray(goal),
+            jnp.asarray(radius), jnp.asarray(moving), cell_m=self.sim.map.voxel_m,
+            step_length_m=self.sim.step_length_m)
+        self.state = SlotsState(pose, st.scene, st.maps, st.status, st.history, st.objects,
+                                st.snapshots, st.params)
+        pose_np, walked_np, rem_np = np.asarray(pose), np.asarray(walked_now), np.asarray(remaining)
+        for b in active:
+            slot = self.slots[b]
+            slot.walked_last = float(walked_np[b])
+            slot.path_m += float(walked_np[b])
+            slot.remaining = float(rem_np[b]) if plans[b].target is not None else math.inf
+            if walked_np[b] > 0:
+                slot.trajectory.append([_r(float(pose_np[b, 0]), 3), _r(float(pose_np[b, 1]), 3)])
+            slot.t += 1
+            budget = self.settings.budget_eqa if slot.job.answer_oriented else self.settings.budget_goal
+            if b not in stops and slot.t >= budget:
+                stops[b] = StepPlan(stop=True)
+        self._finish(stops, views)
+        self.global_step += 1
+        self._steps_timed += 1
+
+    def _decision_record(self, d, b: int, subtask: int) -> dict:
+        v = np.flatnonzero(d.valid[b])
+        return {"subtask": subtask, "step": int(d.step[b]), "pos": _r(d.agent_pos[b], 3),
+                "chosen": int(d.chosen[b]), "chosen_key": int(d.chosen_key[b]),
+                "frontiers": v.tolist(), "key": d.key[b][v].tolist(), "r": _r(d.r[b][v], 4),
+                "h": _r(d.h[b][v], 4), "r_tilde": _r(d.r_tilde[b][v], 4),
+                "kappa": _r(d.kappa[b][v], 4), "z": d.z[b][v].tolist(),
+                "place": d.place[b][v].tolist(), "rejected": d.rejected[b][v].tolist(),
+                "u": _r(d.u[b][v], 4), "u_base": _r(d.u_base[b][v], 4),
+                "p_prog": _r(d.p_prog[b][v], 4), "chi": _r(float(d.chi[b]), 4),
+                "prog_active": bool(d.prog_active[b]), "path_m": _r(float(d.path_m[b]), 3)}
+
+    # ------------------------------------------------------------------ finishing
+
+    def _finish(self, stops: dict[int, StepPlan], views: dict[int, SlotView]) -> None:
+        if not stops:
+            return
+        eqa = {b: p for b, p in stops.items() if self.slots[b].job.answer_oriented}
+        # Answers for questions stopped without one, then the LLM-Match judge.
+        need = {b: self.slots[b].agent.final_answer(views[b]) for b, p in eqa.items() if not p.answer}
+        answers = {b: p.answer for b, p in eqa.items()}
+        answers.update(self._run_rounds(need))
+        scores = self._run_rounds({b: self.slots[b].agent.judge(answers[b]) for b in eqa})
+        freed, subtask_reset = [], np.zeros(self.B, bool)
+        for b in sorted(stops):
+            slot = self.slots[b]
+            if slot.job.answer_oriented:
+                self._record(slot, {"prediction": answers[b], "llm_score": scores[b]})
+                freed.append(b)
+                continue
+            slot.agent.outcomes.append(self._subtask_outcome(slot, b))
+            if slot.agent.subtask + 1 < len(slot.job.goals):
+                # GOAT: the next subtask starts where this one stopped; memories persist,
+                # R_t and H_t belong to the old goal and are cleared.
+                a = slot.agent
+                a.subtask += 1
+                a.phase, a.target, a.locked, a.proposal, a.rejected = EXPLORE, None, None, None, []
+                a.pending = False
+                xy = np.asarray(self.state.pose)[b, :2]
+                slot.t, slot.path_m, slot.remaining = 0, 0.0, math.inf
+                slot.start_xy = [float(xy[0]), float(xy[1])]
+                subtask_reset[b] = True
+                self._start_subtask(b)
+            else:
+                self._record(slot, {})
+                freed.append(b)
+        if subtask_reset.any():
+            status, history = reset_slots(self.state.status, self.state.history,
+                                          jnp.asarray(subtask_reset))
+            st = self.state
+            self.state = SlotsState(st.pose, st.scene, st.maps, status, history, st.objects,
+                                    st.snapshots, st.params)
+        for b in freed:
+            self.slots[b] = None
+        if freed:
+            self._fill(freed)
+
+    def _subtask_outcome(self, slot: _Slot, b: int) -> dict:
+        xy = np.asarray(self.state.pose)[b, :2]
+        d = self._field_at(slot, xy)
+        success = bool(math.isfinite(d) and d <= self.sim.success_distance_m)
+        g = slot.job.goals[slot.agent.subtask]
+        shortest = slot.shortest_m
+        spl = float(success) * float(path_efficiency(slot.path_m, shortest)) if shortest is not None else 0.0
+        return {"category": g.category, "goal_type": g.goal_type, "success": success,
+                "spl": _r(spl), "distance_m": _r(d, 3), "path_m": _r(slot.path_m, 3),
+                "shortest_m": _r(shortest, 3), "steps": slot.t}
+
+    def _record(self, slot: _Slot, extra: dict) -> None:
+        job = slot.job
+        rec = {"job_id": job.job_id, "config": job.config_name, "config_index": job.config_index,
+               "task": job.task, "episode_id": job.episode_id, "scene": job.scene,
+               "trajectory": slot.trajectory, "decisions": slot.decisions,
+               "vlm": dict(sorted(slot.vlm.items()))}
+        if job.answer_oriented:
+            q = job.question
+            score = int(extra["llm_score"])
+            eff = float(path_efficiency(slot.path_m, slot.shortest_m)) if slot.shortest_m is not None else 0.0
+            rec.update({"question": q.question, "category": q.category, "answer_key": q.answer,
+                        "prediction": extra["prediction"], "llm_score": score,
+                        "llm_match": _r(float(llm_match(score))),
+                        "llm_match_spl": _r(float(llm_match(score)) * eff),
+                        "path_m": _r(slot.path_m, 3), "shortest_m": _r(slot.shortest_m, 3),
+                        "steps": slot.t})
+        else:
+            subs = slot.agent.outcomes
+            rec.update({"subtasks": subs,
+                        "sr": _r(float(np.mean([s["success"] for s in subs]))),
+                        "spl": _r(float(np.mean([s["spl"] for s in subs]))),
+                        "steps": int(sum(s["steps"] for s in subs))})
+        self._writer.append(rec)
+        self.done_ids.add(job.job_id)
+        self._finished += 1
+
+    # ------------------------------------------------------------------ run
+
+    def _host_state(self) -> dict:
+        return {"cursor": self.cursor, "global_step": self.global_step,
+                "slots": [s.to_json() if s else None for s in self.slots]}
+
+    def _restore(self, ck: Checkpoints) -> None:
+        like = self.state
+        dev, host = ck.restore(like)
+        self.state = dev
+        self.cursor, self.global_step = host["cursor"], host["global_step"]
+        freed = []
+        for b, d in enumerate(host["slots"]):
+            if d is None or d["job"] in self.done_ids:
+                self.slots[b] = None  # finished after the checkpoint: recorded already
+                freed.append(b)
+                continue
+            job = self.jobs[d["job"]]
+            agent = SlotAgent.from_json(d["agent"], job, self.configs[job.config_index],
+                                        self.sim.camera)
+            slot = _Slot(job, agent, t=d["t"], path_m=d["path_m"], walked_last=d["walked_last"],
+                         remaining=math.inf if d["remaining"] is None else d["remaining"],
+                         start_xy=d["start_xy"], trajectory=d["trajectory"],
+                         decisions=d["decisions"], vlm=d["vlm"])
+            self.slots[b] = slot
+            shortest = d["shortest_m"]
+            self._start_subtask(b)
+            slot.shortest_m = shortest
+        if freed:
+            self._fill(freed)
+
+    def run(self, resume: bool = False) -> list[dict]:
+        """Run every job not yet in ``episodes.jsonl``; returns all records."""
+        path = self.out / "episodes.jsonl"
+        if not resume and path.exists() and path.stat().st_size > 0:
+            raise FileExistsError(f"{path} exists: pass resume=True (--resume) to continue it, "
+                                  "or choose another output folder")
+        self.done_ids = {r["job_id"] for r in read_records(path)} & set(self.jobs)
+        self._finished = len(self.done_ids)
+        ck = Checkpoints(self.out / "checkpoints")
+        self._writer = RecordWriter(path)
+        try:
+            if resume and ck.latest_step() is not None:
+                self._restore(ck)
+            else:
+                self._fill(list(range(self.B)))
+            while any(s is not None for s in self.slots):
+                self.step()
+                if self.settings.progress:
+                    self._progress()
+                if self.settings.checkpoint_every and self.global_step % self.settings.checkpoint_every == 0:
+                    ck.save(self.global_step, self.state, self._host_state())
+        finally:
+            self._writer.close()
+            ck.close()
+        if self.settings.progress:
+            sys.stderr.write("\n")
+        return read_records(path)
+
+    def _progress(self) -> None:
+        tot = self.queue.totals()
+        rate = self._steps_timed / max(time.time() - self._t0, 1e-9)
+        sys.stderr.write(f"\r[{self._finished}/{len(self.jobs)} episodes] step {self.global_step} "
+                         f"{rate:.2f} steps/s  vlm {tot.requests} requests, "
+                         f"{tot.cache_hits} cache hits, {tot.deduped} deduped   ")
+        sys.stderr.flush()
