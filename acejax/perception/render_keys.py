@@ -285,12 +285,14 @@ class SceneRenderer:
         houses: scene id -> House (ids as render keys name them).
         cache_size: rendered views kept (LRU; a 360² view is about 1.4 MB).
         k_max: box capacity of the packed scenes (default: the largest house, rounded up).
-        min_batch: smallest padded batch of one device call (batches are padded to powers of
-            two, at least this, so few programs are compiled).
+        min_batch, max_batch: batch bounds of one device call: batches are padded to powers
+            of two (at least ``min_batch``, so few programs are compiled) and larger groups are
+            split into calls of ``max_batch`` (rounded up to a power of two).
     """
 
     def __init__(self, houses: Mapping[str, House], *, cache_size: int = 64,
-                 k_max: int | None = None, min_batch: int = 1):
+                 k_max: int | None = None, min_batch: int = 1,
+                 max_batch: int = 64):
         if not houses:
             raise RenderKeyError("SceneRenderer: needs at least one house")
         for sid in houses:
@@ -304,7 +306,10 @@ class SceneRenderer:
         self.scene = pack_scenes([self.houses[s].boxes for s in self.scene_ids], k_max=k_max)
         if min_batch < 1:
             raise RenderKeyError(f"SceneRenderer.min_batch={min_batch}: must be >= 1")
+        if max_batch < min_batch:
+            raise RenderKeyError(f"SceneRenderer.max_batch={max_batch}: must be >= min_batch")
         self.min_batch = int(min_batch)
+        self.max_batch = _bucket(int(max_batch))
         self.cache_size = int(cache_size)
         self._cache: OrderedDict[tuple[str, int | None], RenderedView] = OrderedDict()
         self._lock = threading.Lock()
@@ -344,9 +349,11 @@ class SceneRenderer:
         for s, k in todo.items():
             groups.setdefault(k.render_shape(size), []).append(s)
         for (rh, rw), members in groups.items():
-            for s, view in zip(members, self._render_group([todo[s] for s in members], rh, rw,
-                                                           size)):
-                out[s] = view
+            for c in range(0, len(members), self.max_batch):
+                chunk = members[c:c + self.max_batch]
+                for s, view in zip(chunk, self._render_group([todo[s] for s in chunk], rh, rw,
+                                                             size)):
+                    out[s] = view
         with self._lock:
             for s in todo:
                 self._cache[(s, size)] = out[s]

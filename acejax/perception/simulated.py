@@ -496,6 +496,7 @@ class SimulatedVLM(Backend):
         if handler is None:
             raise BackendError(f"simulated VLM: unknown kind {request.kind!r}", retryable=False)
         self.stats["requests"] += 1
+        self.see_many(request.images)  # render what prepare() did not, in one batch
         return handler(spec, request)
 
     def _k_region_screen(self, spec, request):

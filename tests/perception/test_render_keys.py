@@ -1,0 +1,122 @@
+import math
+
+import numpy as np
+import pytest
+
+from acejax.perception.images import ImageRef
+from acejax.perception.openai_backend import OpenAIBackend
+from acejax.perception.regions import crop_plus_bounds
+from acejax.perception.render_keys import RenderKey, RenderKeyError, SceneRenderer
+from acejax.render.camera import camera_pose
+
+from . import sim_helpers as H
+
+
+def test_encode_parse_round_trip_and_rounding():
+    k = RenderKey("house-2", 1.23456789, -0.00001, 1.5, 190.0, -30.0, 120.0, 1280, 1280,
+                  (0.1, 0.2, 0.7, 0.8))
+    s = k.encode()
+    assert s == ("view/1 scene=house-2 x=1.2346 y=0.0000 z=1.5000 yaw=-170.000 pitch=-30.000 "
+                 "hfov=120.000 size=1280x1280 crop=0.100000,0.200000,0.700000,0.800000")
+    assert RenderKey.parse(s) == k and RenderKey.parse(s).encode() == s
+    # equal cameras give equal strings, whatever float noise built them
+    a = RenderKey.from_pose("s", (1.0, 2.0), math.radians(90.0) + 1e-9)
+    b = RenderKey.from_pose("s", (1.0 + 1e-7, 2.0), math.pi / 2)
+    assert a.encode() == b.encode()
+    assert RenderKey.parse(a.encode()).crop is None
+    assert a.with_crop((0, 0, 1, 1)).crop is None  # the whole image is no crop
+
+
+@pytest.mark.parametrize("bad", [
+    "view/2 scene=a x=0 y=0 z=1 yaw=0 pitch=0 hfov=90 size=8x8",
+    "view/1 scene=a x=zero y=0 z=1 yaw=0 pitch=0 hfov=90 size=8x8",
+    "view/1 scene=a x=0 y=0 z=1 yaw=0 pitch=0 hfov=190 size=8x8",
+    "view/1 scene=a x=0 y=0 z=1 yaw=0 pitch=0 hfov=90 size=8x8 crop=0.5,0,0.2,1",
+    "view/1 scene=a x=0 y=0 z=1 yaw=0 pitch=0 hfov=90 size=8x8 crop=0,0,1",
+    "",
+])
+def test_parse_errors_name_the_key(bad):
+    with pytest.raises(RenderKeyError) as e:
+        RenderKey.parse(bad)
+    assert isinstance(e.value, ValueError)
+
+
+def test_bad_scene_id():
+    with pytest.raises(RenderKeyError, match="scene"):
+        RenderKey("a b", 0, 0, 1, 0, 0, 90, 8, 8)
+
+
+def test_crop_plus_matches_regions_and_crop_around():
+    k = RenderKey.from_pose("s", (0, 0), 0.0, width=1280, height=1280)
+    for cell in range(9):
+        x0, y0, x1, y1 = crop_plus_bounds(cell, 1280, 1280)
+        assert k.crop_plus(cell).crop == pytest.approx((x0 / 1280, y0 / 1280, x1 / 1280,
+                                                        y1 / 1280), abs=1e-6)
+    c = k.crop_around((0.9, 0.4, 1.0, 0.5), margin=0.5).crop
+    assert c[2] == pytest.approx(1.0) and c[2] - c[0] == pytest.approx(c[3] - c[1])
+    assert c[0] <= 0.9 and c[1] <= 0.4 and c[3] >= 0.5
+
+
+def test_crop_intrinsics_sample_the_source_pixels():
+    """A crop rendered at its native size sees exactly the sub-window of the full image."""
+    k = RenderKey.from_pose("s", (0, 0), 0.3, width=360, height=360)
+    c = k.with_crop((120 / 360, 0.0, 240 / 360, 120 / 360))
+    Kf, Kc = k.K(360, 360), c.K(120, 120)
+    # pixel (j, i) of the crop = pixel (120 + j, i) of the full image
+    for j, i in [(0, 0), (59.5, 59.5), (119, 7)]:
+        ray_c = np.linalg.solve(Kc, [j, i, 1.0])
+        ray_f = np.linalg.solve(Kf, [120 + j, i, 1.0])
+        # the crop is stored to 1e-6 of the image: rays agree to ~1e-4 px
+        np.testing.assert_allclose(ray_c, ray_f, atol=1e-5)
+    assert k.yaw_deg == 17.189  # 0.3 rad, stored to 0.001 deg: the key names its own camera
+    T = np.asarray(camera_pose(np.array([0.0, 0.0], np.float32), np.float32(k.yaw_rad), 1.5,
+                               -30.0))
+    np.testing.assert_allclose(k.T_c2w(), T, atol=1e-6)
+
+
+def test_render_batch_crops_cache_and_upsampling():
+    r = H.renderer()
+    k = H.look_at(H.objects_of("sofa")[0].id, size=360)
+    crop = k.with_crop((120 / 360, 120 / 360, 240 / 360, 240 / 360))
+    calls = r.device_calls
+    full, native = r.render([k, crop], size=None)
+    assert r.device_calls - calls == 2  # two shapes (360², 120²): one call each
+    assert full.rgb.shape == (360, 360, 3) and native.instance.shape == (120, 120)
+    assert np.mean(full.instance[120:240, 120:240] != native.instance) < 1e-3
+    np.testing.assert_allclose(full.depth[120:240, 120:240], native.depth, atol=1e-3)
+    # at prompt size the crop is rendered at 360² from a 360 source: scaled up, no new detail
+    up = r.render([crop])[0]
+    assert up.instance.shape == (360, 360) and up.source_scale == pytest.approx(1 / 3)
+    np.testing.assert_array_equal(up.instance[::3, ::3], native.instance)
+    # cached: no device call for keys seen before, in any order and with duplicates
+    calls = r.device_calls
+    again = r.render([crop, k, k], size=None)
+    assert r.device_calls == calls and r.hits >= 3
+    assert again[1] is full and again[0] is native
+
+
+def test_many_keys_one_call_and_openai_callable():
+    r = H.renderer()
+    keys = H.tour(5)
+    calls = r.device_calls
+    views = r.render(keys)
+    assert r.device_calls - calls == 1
+    for k, v in zip(keys, views):
+        assert v.key == k.encode() and v.rgb.shape == (360, 360, 3) and v.source_scale == 1.0
+        assert v.instance.min() >= -1 and (v.instance >= 0).mean() > 0.5
+    calls = r.device_calls
+    r.render(H.tour(20, seed=11))  # more than max_batch (16): split into two calls
+    assert r.device_calls - calls == 2
+    backend = OpenAIBackend(api_key="EMPTY", render=r.rgb)
+    px = backend.image_pixels(ImageRef(render_key=keys[0].encode()))
+    np.testing.assert_array_equal(px, views[0].rgb)
+
+
+def test_unknown_scene_and_bad_config():
+    r = H.renderer()
+    with pytest.raises(RenderKeyError, match="unknown scene"):
+        r.render([RenderKey.from_pose("nowhere", (0, 0), 0.0)])
+    with pytest.raises(RenderKeyError):
+        SceneRenderer({})
+    with pytest.raises(RenderKeyError):
+        SceneRenderer({"has space": H.house()})
