@@ -9,10 +9,12 @@ import sys
 
 # group name -> module; a module with SUBCOMMANDS registers its own sub-parsers.
 COMMANDS: dict[str, str] = {
+    "run": "acejax.run.commands",
     "world": "acejax.world.commands",
 }
 # `acejax bench NAME`: benchmark scripts that print a table and write results/bench_NAME.json.
 BENCHES: dict[str, str] = {
+    "mapping": "acejax.mapping.bench",
     "render": "acejax.render.bench",
 }
 

@@ -101,7 +101,8 @@ def remember(labels: DetectorScene, objects: ObjectMemory, snapshots: SnapshotMe
     """Detect objects in the step's views, fuse them into O_t (Eq. 3) and rebuild S_t by set
     cover (Algorithm 1 lines 3-4). obs [B, V]; step i32 [B]. Returns (objects, snapshots,
     detections [B, V])."""
-    det = detect_views(labels, scene_idx, obs.instance, view_ids(scene_idx, obs.T_c2w))
+    vid = view_ids(jnp.broadcast_to(scene_idx[:, None], obs.T_c2w.shape[:2]), obs.T_c2w)
+    det = detect_views(labels, scene_idx, obs.instance, vid)
     H, W = obs.depth.shape[-2:]
 
     def one(mem, snap, d, depth, K, T, p, t):

@@ -191,3 +191,19 @@ def write_topdown(house: House, path: str | os.PathLike, nav: NavGrid | None = N
     img = render_topdown(house, nav, px_per_m)
     write_png(path, img)
     return img
+
+
+def draw_path(img: np.ndarray, house: House, xy, px_per_m: float = 40.0,
+              color=(30, 60, 220), goals=()) -> np.ndarray:
+    """Draw a walked path (world xy [N, 2]) and goal points onto a :func:`render_topdown`
+    image of ``house`` made at the same ``px_per_m`` (in place; returned)."""
+    lo, hi = house.bounds
+    cv = _Canvas(lo[:2], hi[:2], px_per_m)
+    pts = np.array([cv.px(x, y) for x, y in np.asarray(xy, np.float64).reshape(-1, 2)], np.int32)
+    if len(pts) > 1:
+        cv2.polylines(img, [pts.reshape(-1, 1, 2)], False, color, 2, cv2.LINE_AA)
+    if len(pts):
+        cv2.circle(img, tuple(int(v) for v in pts[-1]), max(3, int(0.15 * px_per_m)), color, -1)
+    for gx, gy in np.asarray(goals, np.float64).reshape(-1, 2):
+        cv2.drawMarker(img, cv.px(gx, gy), (20, 160, 40), cv2.MARKER_STAR, 14, 2)
+    return img

@@ -1,0 +1,61 @@
+"""Summaries of a run: one row per (configuration, task) with every metric and its 95%
+bootstrap confidence interval, as JSON and a markdown table (percentages, as the paper)."""
+
+from __future__ import annotations
+
+from collections import defaultdict
+
+import numpy as np
+
+from acejax.eval.metrics import bootstrap_ci
+
+TASK_METRICS = {"eqa": ("llm_match", "llm_match_spl"), "ovon": ("sr", "spl"),
+                "goat": ("sr", "spl")}
+LABELS = {"llm_match": "LLM-Match", "llm_match_spl": "LLM-Match SPL", "sr": "SR", "spl": "SPL"}
+
+
+def _values(records: list[dict], task: str, metric: str) -> np.ndarray:
+    if task == "goat":  # GOAT scores subtasks (each starts where the last stopped)
+        key = "success" if metric == "sr" else "spl"
+        return np.array([float(s[key]) for r in records for s in r["subtasks"]])
+    return np.array([float(r[metric]) for r in records])
+
+
+def summarize(records: list[dict], seed: int = 0) -> list[dict]:
+    """Rows {config, task, n, <metric>: mean %, <metric>_ci: [lo %, hi %], steps, vlm}."""
+    groups = defaultdict(list)
+    for r in records:
+        groups[(r["config_index"], r["config"], r["task"])].append(r)
+    rows = []
+    for (ci, name, task), recs in sorted(groups.items()):
+        row = {"config": name, "config_index": ci, "task": task, "episodes": len(recs)}
+        for m in TASK_METRICS[task]:
+            mean, lo, hi = bootstrap_ci(_values(recs, task, m), seed=seed)
+            row[m] = round(100 * mean, 2)
+            row[m + "_ci"] = [round(100 * lo, 2), round(100 * hi, 2)]
+        if task == "goat":
+            row["subtasks"] = sum(len(r["subtasks"]) for r in recs)
+        row["mean_steps"] = round(float(np.mean([r["steps"] for r in recs])), 2)
+        vlm = defaultdict(int)
+        for r in recs:
+            for k, v in r["vlm"].items():
+                vlm[k] += v
+        row["vlm_requests"] = int(sum(v for k, v in vlm.items() if k != "fallbacks"))
+        row["vlm_fallbacks"] = int(vlm.get("fallbacks", 0))
+        rows.append(row)
+    return rows
+
+
+def markdown(rows: list[dict]) -> str:
+    """A markdown table: metrics as mean [95% CI] in percent."""
+    head = "| config | task | n | metric 1 | metric 2 | steps | VLM requests |"
+    lines = [head, "|" + " --- |" * 7]
+    for r in rows:
+        cells = []
+        for m in TASK_METRICS[r["task"]]:
+            lo, hi = r[m + "_ci"]
+            cells.append(f"{LABELS[m]} {r[m]:.1f} [{lo:.1f}, {hi:.1f}]")
+        n = f"{r['episodes']}" + (f" ({r['subtasks']} subtasks)" if "subtasks" in r else "")
+        lines.append(f"| {r['config']} | {r['task']} | {n} | {cells[0]} | {cells[1]} | "
+                     f"{r['mean_steps']:.1f} | {r['vlm_requests']} |")
+    return "\n".join(lines) + "\n"

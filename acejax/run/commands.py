@@ -1,0 +1,128 @@
+"""Evaluate a suite: ``acejax run --suite NAME``; results in DIR (episodes.jsonl, summary)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+from acejax.config import CameraConfig, ConfigError, SimConfig
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--suite", required=True, help="suite name (acejax.tasks.suites.SUITES)")
+    p.add_argument("--methods", default="ace,baseline-2",
+                   help="comma-separated configurations (acejax.run.methods.METHODS)")
+    p.add_argument("--vlm", default="sim", help="sim[:strong|medium|weak] or openai")
+    p.add_argument("--model", default=None, help="model name for --vlm openai (default gpt-4o)")
+    p.add_argument("--base-url", default=None, help="OpenAI-compatible base URL (vLLM, ...)")
+    p.add_argument("--batch", type=int, default=8, help="slots B")
+    p.add_argument("--episodes", type=int, default=None, help="first N episodes of the suite")
+    p.add_argument("--seed", type=int, default=0, help="simulated VLM seed")
+    p.add_argument("--budget", type=int, default=None, help="decision steps per (sub)task")
+    p.add_argument("--resolution", type=int, default=128, help="mapping render size (pixels)")
+    p.add_argument("--out", default="runs/latest", help="output folder")
+    p.add_argument("--cache", default=None, help="VLM reply cache (default DIR/vlm-cache.sqlite)")
+    p.add_argument("--resume", action="store_true", help="continue a killed run in DIR")
+    p.add_argument("--checkpoint-every", type=int, default=10, help="steps between checkpoints")
+    p.add_argument("--plots", action="store_true", help="top-down trajectory plot per episode")
+    p.add_argument("--no-progress", action="store_true")
+
+
+def build_queue(vlm: str, bank, model, base_url, seed: int, cache):
+    """The VLM queue for ``--vlm``: the simulated VLM over the bank's houses, or an
+    OpenAI-compatible server (key from $OPENAI_API_KEY; checked before any work)."""
+    from acejax.perception.queue import VLMQueue
+    from acejax.perception.render_keys import SceneRenderer
+    renderer = SceneRenderer(bank.houses())
+    kind, _, strength = vlm.partition(":")
+    if kind == "sim":
+        from acejax.perception.simulated import SimulatedVLM
+        backend = SimulatedVLM(renderer, strength or "strong", seed=seed)
+    elif kind == "openai":
+        from acejax.perception.openai_backend import OpenAIBackend, OpenAISettings
+        settings = OpenAISettings(model=model or "gpt-4o", base_url=base_url)
+        backend = OpenAIBackend(settings, render=renderer.rgb)
+    else:
+        raise ConfigError(f"--vlm={vlm!r}: sim[:strength] or openai")
+    return VLMQueue(backend, cache=cache)
+
+
+def jobs_for(suite, methods, episodes=None):
+    from acejax.run.jobs import eqa_job, nav_job
+    from acejax.run.methods import method
+    configs = [method(m) for m in methods]
+    eps = ([("eqa", q) for q in suite.questions] + [("ovon", e) for e in suite.ovon]
+           + [("goat", e) for e in suite.goat])
+    if episodes is not None:
+        eps = eps[:episodes]
+    jobs = []
+    for ci, name in enumerate(methods):
+        for task, e in eps:
+            jobs.append(eqa_job(e, ci, name) if task == "eqa" else nav_job(e, task, ci, name))
+    return configs, jobs
+
+
+def write_summary(out: Path, records: list[dict]) -> list[dict]:
+    from acejax.eval.summary import markdown, summarize
+    rows = summarize(records)
+    tmp = out / "summary.json.tmp"
+    tmp.write_text(json.dumps({"rows": rows}, indent=1))
+    os.replace(tmp, out / "summary.json")
+    (out / "summary.md").write_text(markdown(rows))
+    return rows
+
+
+def write_plots(out: Path, bank, records: list[dict]) -> None:
+    from acejax.world.topdown import draw_path, render_topdown, write_png
+    plots = out / "plots"
+    plots.mkdir(exist_ok=True)
+    for r in records:
+        scene = bank[r["scene"]]
+        img = draw_path(render_topdown(scene.house, scene.nav), scene.house, r["trajectory"])
+        write_png(plots / (r["job_id"].replace("/", "__") + ".png"), img)
+
+
+def main(args) -> int:
+    from acejax.run.driver import Evaluator, RunSettings
+    from acejax.tasks.suites import SUITES, build_suite
+    methods = [m.strip() for m in args.methods.split(",") if m.strip()]
+    if args.suite not in SUITES:
+        raise SystemExit(f"acejax run: unknown suite {args.suite!r}; known: {', '.join(SUITES)}")
+    if args.batch < 1:
+        raise SystemExit("acejax run: --batch must be >= 1")
+    from acejax.run.methods import method
+    for m in methods:
+        method(m)  # unknown names fail here, before any work
+    out = Path(args.out)
+    if not args.resume and (out / "episodes.jsonl").exists():
+        raise SystemExit(f"acejax run: {out}/episodes.jsonl exists; pass --resume or another --out")
+    t0 = time.time()
+    sim = SimConfig(camera=CameraConfig(width=args.resolution, height=args.resolution))
+    suite = build_suite(args.suite, sim)
+    out.mkdir(parents=True, exist_ok=True)
+    queue = build_queue(args.vlm, suite.bank, args.model, args.base_url, args.seed,
+                        args.cache or out / "vlm-cache.sqlite")
+    configs, jobs = jobs_for(suite, methods, args.episodes)
+    settings = RunSettings(batch=args.batch, checkpoint_every=args.checkpoint_every,
+                           progress=not args.no_progress)
+    if args.budget is not None:
+        settings.budget_eqa = settings.budget_goal = args.budget
+    ev = Evaluator(jobs, configs, queue, suite.bank, sim, out, settings)
+    try:
+        records = ev.run(resume=args.resume)
+    finally:
+        queue.close()
+    rows = write_summary(out, records)
+    if args.plots:
+        write_plots(out, suite.bank, records)
+    from acejax.eval.summary import markdown
+    sys.stdout.write(markdown(rows))
+    tot = queue.totals()
+    sys.stdout.write(f"\n{len(records)} episodes in {time.time() - t0:.0f} s; VLM: "
+                     f"{tot.requests} requests, {tot.sent} sent, {tot.cache_hits} cache hits, "
+                     f"{tot.deduped} deduped, {tot.fallbacks} fallbacks; results in {out}\n")
+    return 0
