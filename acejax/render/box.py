@@ -32,8 +32,8 @@ from acejax.render.types import BoxScene, Obs
 _BIG = 3.0e38  # "no hit yet": finite, so an infinite t never ties with it
 _T_MIN = 1e-4  # metres of z-depth; hits closer than this are ignored
 _PLANE_MARGIN = 1e-3  # widen tile pyramids by this much (tangent units) against rounding
-_CHUNK = 16  # boxes per unrolled step when a tile tests every box
-_UNROLL = 32  # tile-list slots per unrolled step (longer chains stop fusing on XLA:CPU)
+_CHUNK = 8  # boxes per unrolled step when a tile tests every box
+_UNROLL = 8  # tile-list slots per unrolled step (measured fastest on XLA:CPU; compiles fast)
 
 
 def _inverse(d: jnp.ndarray) -> jnp.ndarray:
