@@ -1,22 +1,25 @@
 """Analytic ray–box renderer in pure JAX (jit + vmap, CPU and GPU).
 
-Every pixel casts one ray per view; the answer is the nearest box along it (slab test), with
-ties broken by the lower box index, so the result is exactly that of testing every box.
+Every pixel casts one ray per view and reports the nearest box surface along it (slab test):
+the same depth as testing every box. Only where two boxes have a surface at exactly the same
+depth (coplanar overlapping faces) may the instance differ from the brute-force reference
+:func:`render_boxes_reference`, which keeps the lower box index.
 
-Acceleration: screen-space tiles. Per view, every box gets a lower bound on the z-depth of its
-points (``zlb``, from the support function of the box along the optical axis) and the boxes
-are sorted by it. The image is cut into ``tile``×``tile`` pixel tiles; each tile's pyramid is
-bounded by four planes through the camera centre (through its extreme pixel-centre rays), and
-a box is kept for the tile unless it lies wholly outside one of those planes. Each tile keeps
-its first ``capacity`` surviving boxes in ``zlb`` order; its pixels test only those, in one
-fused unrolled loop. A pixel whose nearest hit lies beyond the ``zlb`` of the first box that
-did not fit could be wrong, so its tile is re-rendered by testing every box of the scene
-(``_resolve_overflow``, a loop over compacted batches of such tiles). The result is therefore
-exact whatever ``capacity`` is; ``capacity`` and ``tile`` only trade speed.
+Acceleration: screen-space tiles, built per view on the device. Every box gets a lower bound
+on the z-depth of its points (``zlb``, the support function of the box along the optical axis)
+and the boxes are sorted by it. The image is cut into ``tile``×``tile`` pixel tiles; each
+tile's pyramid is bounded by four planes through the camera centre (through its extreme
+pixel-centre rays), and a box is kept for the tile unless it lies wholly outside one of them.
+Each tile lists its first ``capacity`` surviving boxes in ``zlb`` order and its pixels test
+only those, in unrolled chains that XLA fuses into one pass. A pixel whose nearest hit lies
+beyond the ``zlb`` of the first box that did not fit could be wrong, so its tile is redone by
+testing every box inside the tile's pyramid (``_resolve_overflow``, a loop over compacted
+batches of such tiles). The result is exact whatever ``capacity`` is; ``tile``, ``capacity``
+and ``view_chunk`` only trade speed.
 
-A 2-D grid of box lists walked with a DDA was the other candidate: under ``vmap`` a per-ray
-loop runs as long as the slowest ray of the batch with every ray paying for every step, so it
-tests more boxes per ray than the tiles do (see ``acejax.render.bench`` for the numbers).
+Why not a 2-D grid of box lists walked by a DDA: under ``vmap`` a per-ray loop runs as many
+steps as the longest ray of the batch and every ray pays for every step, while a tile's list
+is shared by all of its pixels and sorted once per view.
 """
 
 from __future__ import annotations
@@ -32,7 +35,7 @@ from acejax.render.types import BoxScene, Obs
 _BIG = 3.0e38  # "no hit yet": finite, so an infinite t never ties with it
 _T_MIN = 1e-4  # metres of z-depth; hits closer than this are ignored
 _PLANE_MARGIN = 1e-3  # widen tile pyramids by this much (tangent units) against rounding
-_CHUNK = 8  # boxes per unrolled step when a tile tests every box
+_CHUNK = 8  # boxes per unrolled step when an overflowing tile tests all of its boxes
 _UNROLL = 8  # tile-list slots per unrolled step (measured fastest on XLA:CPU; compiles fast)
 
 
@@ -95,13 +98,6 @@ def _nearest_scan(inv, rl, rh, ids, best, best_id, unroll):
     return best, best_id
 
 
-def _nearest_all(inv, rl, rh, best, best_id):
-    """As :func:`_nearest` over every box in index order: rl, rh [K, 3] (padding rows zero)."""
-    expand = (Ellipsis,) + (None,) * inv[0].ndim  # broadcast over the pixel axes
-    ids = jnp.arange(rl.shape[0], dtype=jnp.int32)
-    return _nearest_scan(inv, rl[expand], rh[expand], ids[expand], best, best_id, _CHUNK)
-
-
 def _ray_dirs(K, T_c2w, u, v):
     """World ray directions (x, y, z components, each of the broadcast shape of pixel
     coordinates ``u``, ``v``) with unit camera-frame z, so the ray parameter t is z-depth.
@@ -150,6 +146,14 @@ def _tile_planes(K, T_c2w, n_tiles, tile, axis):
     return n @ T_c2w[:3, :3].T
 
 
+def _inside(normals, centre, half):
+    """[n, K] bool: box (centre, half extents [K, 3], relative to the camera) not wholly on the
+    outer side of either plane of a tile row or column (inward normals [n, 2, 3])."""
+    reach = jnp.einsum("npi,ki->npk", normals, centre) + jnp.einsum(
+        "npi,ki->npk", jnp.abs(normals), half)
+    return jnp.all(reach >= 0.0, axis=1)
+
+
 def _view_tiled(lo, hi, valid, T_c2w, K, width_p, height_p, tile, capacity):
     """Nearest hits of one view through its tile lists.
 
@@ -168,13 +172,8 @@ def _view_tiled(lo, hi, valid, T_c2w, K, width_p, height_p, tile, capacity):
     order = jnp.argsort(zlb).astype(jnp.int32)
     c_s, h_s, v_s, zlb_s = centre[order], half[order], valid[order], zlb[order]
 
-    def inside(normals):  # [n, 2, 3] -> [n, K]: box not wholly outside either plane
-        reach = jnp.einsum("npi,ki->npk", normals, c_s) + jnp.einsum(
-            "npi,ki->npk", jnp.abs(normals), h_s)
-        return jnp.all(reach >= 0.0, axis=1)
-
-    cols = inside(_tile_planes(K, T_c2w, tu, tile, 0))  # [Tu, K]
-    rows = inside(_tile_planes(K, T_c2w, tv, tile, 1))  # [Tv, K]
+    cols = _inside(_tile_planes(K, T_c2w, tu, tile, 0), c_s, h_s)  # [Tu, K]
+    rows = _inside(_tile_planes(K, T_c2w, tv, tile, 1), c_s, h_s)  # [Tv, K]
     mask = rows[:, None, :] & cols[None, :, :] & v_s  # [Tv, Tu, K] in zlb order
 
     # Compact each tile's surviving boxes, in zlb order, into `capacity` slots, and find the
@@ -209,24 +208,44 @@ def _view_tiled(lo, hi, valid, T_c2w, K, width_p, height_p, tile, capacity):
 
 
 def _resolve_overflow(lo, hi, valid, T_c2w, K, best, best_id, unsure, tile, batch_tiles):
-    """Redo the ``unsure`` tiles by testing every box, ``batch_tiles`` tiles per iteration.
+    """Redo the ``unsure`` tiles exactly, ``batch_tiles`` tiles per iteration: each tests every
+    box inside its pyramid (in index order, so ties go to the lower index).
 
     lo, hi [N, K, 3], valid [N, K] per view; best, best_id [N, Hp, Wp]; unsure [N, Tv, Tu].
     """
     n, tv, tu = unsure.shape
     k_max = lo.shape[1]
+    k_pad = -(-k_max // _CHUNK) * _CHUNK
     j = jnp.arange(tile)
 
     def redo(view, row, col):
-        o, R = T_c2w[view, :3, 3], T_c2w[view, :3, :3]
+        Kv, Tv = K[view], T_c2w[view]
+        o = Tv[:3, 3]
+        rl, rh = lo[view] - o, hi[view] - o
+        centre, half = 0.5 * (rl + rh), 0.5 * (hi[view] - lo[view])
+        keep = (_inside(_tile_planes(Kv, Tv, tu, tile, 0)[col][None], centre, half)[0]
+                & _inside(_tile_planes(Kv, Tv, tv, tile, 1)[row][None], centre, half)[0]
+                & valid[view])
+        order = jnp.argsort(~keep, stable=True).astype(jnp.int32)  # kept boxes first
+        count = jnp.sum(keep)
+        listed = (jnp.arange(k_max) < count)[:, None]
+        pad = lambda a: jnp.pad(a, [(0, k_pad - k_max)] + [(0, 0)] * (a.ndim - 1))
+        rl_s, rh_s = pad(jnp.where(listed, rl[order], 0.0)), pad(jnp.where(listed, rh[order], 0.0))
+        ids = pad(order)
         u = (col * tile + j).astype(jnp.float32)[None, :]
         v = (row * tile + j).astype(jnp.float32)[:, None]
-        inv = tuple(_inverse(d) for d in _ray_dirs(K[view], T_c2w[view], u, v))
-        b = jnp.full((tile, tile), _BIG, jnp.float32)
-        bi = jnp.full((tile, tile), k_max, jnp.int32)
-        keep = valid[view][:, None]
-        return _nearest_all(inv, jnp.where(keep, lo[view] - o, 0.0),
-                            jnp.where(keep, hi[view] - o, 0.0), b, bi)
+        inv = tuple(_inverse(d) for d in _ray_dirs(Kv, Tv, u, v))
+
+        def step(state):
+            c, b, bi = state
+            take = lambda a: jax.lax.dynamic_slice_in_dim(a, c * _CHUNK, _CHUNK)[
+                (Ellipsis, None, None)]
+            return (c + 1,) + _nearest(inv, take(rl_s), take(rh_s), take(ids), b, bi)
+
+        state = (jnp.int32(0), jnp.full((tile, tile), _BIG, jnp.float32),
+                 jnp.full((tile, tile), k_max, jnp.int32))
+        _, b, bi = jax.lax.while_loop(lambda st: st[0] * _CHUNK < count, step, state)
+        return b, bi
 
     def cond(state):
         return jnp.any(state[2])
