@@ -5,8 +5,8 @@
   of rounds grows with the number of turns a path needs, not with its length. A run fill is a
   log-depth prefix scan (Hillis–Steele doubling).
 - :func:`label_cell_list`: 8-connected components of a sorted list of cells (the frontier
-  cells, far fewer than the grid's), by min-label propagation with pointer jumping along the
-  list's adjacency, converging to each component's first cell.
+  cells, far fewer than the grid's), by hooking and pointer jumping along the list's
+  adjacency, converging to each component's first cell.
 """
 
 from __future__ import annotations
@@ -61,6 +61,35 @@ def _shift_bits(x: jax.Array, k: int, reverse: bool) -> jax.Array:
     if reverse:
         return (y >> r) | (z << (_BITS - r))
     return (y << r) | (z >> (_BITS - r))
+
+
+def cell_list(mask: jax.Array, capacity: int):
+    """The first ``capacity`` cells of a mask in flat order (i·ny + j), without a scan of the
+    whole grid: (idx i32 [capacity] flat indices, ascending, nx·ny past the last; count i32 []
+    of cells in the mask, which may exceed the capacity).
+
+    On the bit-packed mask: word population counts and their prefix sums locate the word of
+    the p-th cell (binary search), and a binary search over bit positions within the word finds
+    the cell.
+    """
+    nx, ny = mask.shape
+    nw = -(-ny // _BITS)
+    words = pack_bits(mask).reshape(-1)
+    count = jax.lax.population_count(words).astype(jnp.int32)
+    upto = jnp.cumsum(count)  # cells in words [0, w]
+    p = jnp.arange(capacity, dtype=jnp.int32)
+    w = jnp.searchsorted(upto, p, side="right", method="scan_unrolled").astype(jnp.int32)
+    w_c = jnp.minimum(w, words.shape[0] - 1)
+    rank = p - (upto[w_c] - count[w_c])  # the cell is the rank-th set bit of word w
+    word = words[w_c]
+    bit = jnp.zeros_like(p)
+    for half in (16, 8, 4, 2, 1):  # largest bit with at most ``rank`` set bits below it
+        probe = bit + half
+        below = jax.lax.population_count(
+            word & ((jnp.uint32(1) << probe.astype(jnp.uint32)) - jnp.uint32(1)))
+        bit = jnp.where(below.astype(jnp.int32) <= rank, probe, bit)
+    flat = (w_c // nw) * ny + (w_c % nw) * _BITS + bit
+    return jnp.where(w < words.shape[0], flat, nx * ny).astype(jnp.int32), upto[-1]
 
 
 def _fill_levels(n: int) -> list[int]:
@@ -119,37 +148,42 @@ def label_cell_list(idx: jax.Array, used: jax.Array, shape: tuple[int, int]) -> 
     idx: i32 [P] flat cell indices (i·ny + j), ascending over the ``used`` entries, which come
     first (unused entries hold values ≥ nx·ny). Returns i32 [P]: for used entries, the list
     position of the first (smallest-index) cell of their component among the listed cells;
-    P for unused entries. Neighbours are found by binary search in the sorted list; labels
-    then propagate along the list's adjacency by min-label hooking with pointer jumping.
+    P for unused entries. Neighbours are looked up through a grid of list positions; then
+    rounds of hooking (every edge hangs the larger of its two labels' entries under the
+    smaller label) and pointer jumping run until nothing changes. At the fixed point both ends
+    of every edge carry one label, which points at itself: the component's smallest position,
+    the only entry that can never be hung under a smaller one.
     """
     nx, ny = shape
     P = idx.shape[0]
     ci, cj = idx // ny, idx % ny
     pos = jnp.arange(P, dtype=jnp.int32)
+    # list position of every listed cell on the grid (−1 elsewhere; the extra last entry
+    # absorbs unused entries)
+    where = jnp.full(nx * ny + 1, -1, jnp.int32).at[jnp.where(used, idx, nx * ny)].set(
+        jnp.where(used, pos, -1))
     nbrs = []
-    for di in (-1, 0, 1):
-        for dj in (-1, 0, 1):
-            if di == 0 and dj == 0:
-                continue
-            a, b = ci + di, cj + dj
-            inside = (a >= 0) & (a < nx) & (b >= 0) & (b < ny)
-            want = a * ny + b
-            k = jnp.minimum(jnp.searchsorted(idx, want).astype(jnp.int32), P - 1)
-            hit = used & inside & (idx[k] == want) & used[k]
-            nbrs.append(jnp.where(hit, k, pos))  # no neighbour: point at itself
-    nbrs = jnp.stack(nbrs)  # [8, P]
-    labels = jnp.where(used, pos, P)
+    for di, dj in ((0, 1), (1, -1), (1, 0), (1, 1)):  # half the 8-neighbourhood: each edge once
+        a, b = ci + di, cj + dj
+        inside = used & (a >= 0) & (a < nx) & (b >= 0) & (b < ny)
+        k = where[jnp.where(inside, a * ny + b, nx * ny)]
+        nbrs.append(jnp.where(k >= 0, k, pos))  # no neighbour: point at itself
+    nbrs = jnp.stack(nbrs)  # [4, P]
+    src = jnp.broadcast_to(pos, nbrs.shape)
 
     def body(state):
-        lab, _ = state
-        new = jnp.minimum(lab, jnp.min(lab[nbrs], axis=0))
-        safe = jnp.minimum(new, P - 1)
-        new = jnp.where(used, jnp.minimum(new, lab[safe]), P)
-        safe = jnp.minimum(new, P - 1)
-        new = jnp.where(used, new[safe], P)
-        return new, jnp.any(new != lab)
+        parent, _ = state
+        a, b = parent[src], parent[nbrs]
+        # hang the larger label of every edge under the smaller (labels only ever decrease,
+        # so no cycles), then two pointer jumps; repeat until nothing moves
+        hooked = parent.at[jnp.maximum(a, b).reshape(-1)].min(jnp.minimum(a, b).reshape(-1))
+        new = hooked[hooked]
+        new = new[new]
+        return new, jnp.any(new != parent)
 
-    out, _ = jax.lax.while_loop(lambda st: st[1], body, (labels, jnp.any(used)))
-    return out
-
-
+    # unused entries point at the extra entry P, a root of its own
+    parent = jnp.concatenate([jnp.where(used, pos, P), jnp.array([P], jnp.int32)])
+    nbrs = jnp.where(used[None, :], nbrs, P)
+    src = jnp.where(used[None, :], src, P)
+    out, _ = jax.lax.while_loop(lambda st: st[1], body, (parent, jnp.any(used)))
+    return out[:P]

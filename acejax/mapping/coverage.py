@@ -22,27 +22,40 @@ from acejax.mapping.projection import project_block, window_start
 from acejax.mapping.state import MapSpec, MapState
 
 
-def _cover_view(spec: MapSpec, origin: jax.Array, range_m, cov_all: jax.Array, view):
-    """OR one view's RayCast into the coverage map cov_all bool [nx, ny]."""
-    depth, K, T_c2w = view
+def _seen(spec: MapSpec, origin: jax.Array, range_m, depth, K, T_c2w):
+    """Per view: window start i32 [V, 2] and the window's covered cells bool [V, wx, wy].
+
+    Staged as the TSDF's measurements (pixels, gather, arithmetic) so that the depth lookup
+    is a plain gather.
+    """
     nx, ny, _ = spec.shape
     h = spec.coverage_half
     wx, wy = spec.window(h)
-    H, W = depth.shape
-    cam_cell = jnp.floor((T_c2w[:2, 3] - origin[:2]) / spec.voxel_m).astype(jnp.int32)
-    start = window_start(cam_cell, h, (wx, wy), (nx, ny))
-    start2 = (start[0], start[1])
     k0, k1 = spec.coverage_band
-    z, pixel, in_image, d2 = project_block(spec, origin, start, jnp.arange(k0, k1), K, T_c2w,
-                                           wx, wy, (H, W))
-    # signed distance along the ray to the surface the pixel sees (as in the TSDF); a pixel
-    # without a hit sees to infinity. The gathered depth feeds one expression only, so that
-    # XLA keeps a single fused gather.
-    d = depth.reshape(-1)[pixel]
-    ahead = jnp.where(d > 0, (d - z) * (jnp.sqrt(d2) / jnp.where(z > 1e-6, z, 1.0)), jnp.inf)
-    seen = in_image & (d2 <= range_m * range_m) & (ahead >= -spec.voxel_m)
-    window = jax.lax.dynamic_slice(cov_all, start2, (wx, wy)) | jnp.any(seen, axis=-1)
-    return jax.lax.dynamic_update_slice(cov_all, window, start2)
+    image_hw = depth.shape[1:]
+
+    def block(K, T):
+        cam_cell = jnp.floor((T[:2, 3] - origin[:2]) / spec.voxel_m).astype(jnp.int32)
+        start = window_start(cam_cell, h, (wx, wy), (nx, ny))
+        return start, project_block(spec, origin, start, jnp.arange(k0, k1), K, T, wx, wy,
+                                    image_hw, z_first=True)
+
+    def pixels(view):
+        start, (z, pixel, in_image, d2) = block(*view)
+        return start, jnp.where(in_image & (d2 <= range_m * range_m), pixel, -1)
+
+    start, pixel = jax.lax.map(pixels, (K, T_c2w))
+    d = jax.vmap(lambda im, px: im.reshape(-1)[jnp.maximum(px, 0)])(depth, pixel)
+
+    def seen(view, px, dv):
+        _, (z, _, _, d2) = block(*view)
+        # signed distance along the ray to the surface the pixel sees (as in the TSDF); a
+        # pixel without a hit sees to infinity
+        ahead = jnp.where(dv > 0, (dv - z) * (jnp.sqrt(d2) / jnp.where(z > 1e-6, z, 1.0)),
+                          jnp.inf)
+        return jnp.any((px >= 0) & (ahead >= -spec.voxel_m), axis=0)  # over the band
+
+    return start, jax.vmap(seen)((K, T_c2w), pixel, d)
 
 
 def coverage(map_: MapState, obs, range_m: jax.Array | float | None = None) -> MapState:
@@ -59,10 +72,15 @@ def coverage(map_: MapState, obs, range_m: jax.Array | float | None = None) -> M
     K = jnp.asarray(obs.K, jnp.float32)
     T = jnp.asarray(obs.T_c2w, jnp.float32)
 
-    def body(cov, view):
-        return _cover_view(spec, map_.origin, r, cov, view), None
+    start, seen = _seen(spec, map_.origin, r, depth, K, T)
 
-    cov = jax.lax.scan(body, map_.coverage, (depth, K, T))[0]
+    def body(cov, view):
+        st, window = view
+        st = (st[0], st[1])
+        window = jax.lax.dynamic_slice(cov, st, window.shape) | window
+        return jax.lax.dynamic_update_slice(cov, window, st), None
+
+    cov = jax.lax.scan(body, map_.coverage, (start, seen))[0]
     return MapState(origin=map_.origin, tsdf=map_.tsdf, weight=map_.weight,
                     explored=map_.explored, obstacle=map_.obstacle, coverage=cov,
                     island=map_.island, agent_cell=map_.agent_cell, spec=spec)

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import jax
 import jax.numpy as jnp
 
-from acejax.mapping.connectivity import label_cell_list
+from acejax.mapping.connectivity import cell_list, label_cell_list
 from acejax.mapping.projection import window_start
 from acejax.mapping.state import MapState
 
@@ -87,25 +87,56 @@ class Frontiers:
         return self.cell_label == k
 
 
-def frontier_cells(explored: jax.Array, island: jax.Array):
-    """Eq. 2 on the 2-D map: (frontier bool [nx, ny], axial i32 [nx, ny, 2], diagonal i32
-    [nx, ny, 2]).
-
-    A cell's outward vector (i, j order) is the sum of unit offsets towards its unexplored
-    8-neighbours, kept exact as axial + diagonal/√2 with integer axial and diagonal parts.
-    """
+def frontier_cells(explored: jax.Array, island: jax.Array) -> jax.Array:
+    """Eq. 2 on the 2-D map: bool [nx, ny], island cells with an unexplored 8-neighbour
+    (cells outside the grid count as explored)."""
     nx, ny = explored.shape
     unexplored = jnp.pad(~explored, 1, constant_values=False)
     any_unexp = jnp.zeros((nx, ny), bool)
-    axial = [jnp.zeros((nx, ny), jnp.int32), jnp.zeros((nx, ny), jnp.int32)]
-    diag = [jnp.zeros((nx, ny), jnp.int32), jnp.zeros((nx, ny), jnp.int32)]
     for di, dj in _OFFSETS:
-        nb = unexplored[1 + di:1 + di + nx, 1 + dj:1 + dj + ny]
-        any_unexp = any_unexp | nb
-        part = diag if di and dj else axial
-        part[0] = part[0] + jnp.where(nb, di, 0)
-        part[1] = part[1] + jnp.where(nb, dj, 0)
-    return island & any_unexp, jnp.stack(axial, -1), jnp.stack(diag, -1)
+        any_unexp = any_unexp | unexplored[1 + di:1 + di + nx, 1 + dj:1 + dj + ny]
+    return island & any_unexp
+
+
+def outward_parts(explored: jax.Array, ci: jax.Array, cj: jax.Array):
+    """Per listed cell (ci, cj [P]) the sum of unit offsets (i, j) towards its unexplored
+    8-neighbours, exact as axial + diagonal/√2: (axial i32 [P, 2], diagonal i32 [P, 2])."""
+    nx, ny = explored.shape
+    axial = jnp.zeros(ci.shape + (2,), jnp.int32)
+    diag = jnp.zeros(ci.shape + (2,), jnp.int32)
+    for di, dj in _OFFSETS:
+        a, b = ci + di, cj + dj
+        inside = (a >= 0) & (a < nx) & (b >= 0) & (b < ny)
+        unexp = inside & ~explored[jnp.clip(a, 0, nx - 1), jnp.clip(b, 0, ny - 1)]
+        step = jnp.where(unexp[:, None], jnp.array([di, dj], jnp.int32), 0)
+        if di and dj:
+            diag = diag + step
+        else:
+            axial = axial + step
+    return axial, diag
+
+
+def top_m(key: jax.Array, m: int):
+    """The m largest entries of ``key`` [n] with their indices, largest first, by m argmax
+    passes (cheaper than a full sort when m ≪ n; equal keys: the lower index first)."""
+    vals, idxs = [], []
+    for _ in range(m):
+        k = jnp.argmax(key)
+        vals.append(key[k])
+        idxs.append(k)
+        key = key.at[k].set(jnp.iinfo(key.dtype).min)
+    return jnp.stack(vals), jnp.stack(idxs).astype(jnp.int32)
+
+
+def bearing_levels(capacity: int) -> int:
+    """Bearing quantisation levels L: a power of two with (capacity + 1)·L < 2^31."""
+    return 1 << (30 - int(math.ceil(math.log2(capacity + 1))))
+
+
+def bearing_key(theta, levels: int):
+    """Quantised bearing i32 in [0, levels) of theta ∈ [−π, π] (float32 arithmetic)."""
+    scaled = (theta + jnp.float32(math.pi)) * jnp.float32(levels / (2 * math.pi))
+    return jnp.clip(scaled.astype(jnp.int32), 0, levels - 1)
 
 
 def _segment_sum(x, seg, n):
@@ -125,13 +156,10 @@ def frontiers(map_: MapState, agent_pose: jax.Array) -> Frontiers:
     agent_xy = jnp.asarray(agent_pose, jnp.float32)[:2]
     origin = map_.origin[:2]
 
-    fmask, axial, diag = frontier_cells(map_.explored, map_.island)
-    n_cells = jnp.sum(fmask, dtype=jnp.int32)
+    fmask = frontier_cells(map_.explored, map_.island)
+    # 1. the frontier-cell list, in flat order (unused entries hold nx·ny, past every cell)
+    idx, n_cells = cell_list(fmask, P)
     cell_overflow = jnp.maximum(n_cells - P, 0)
-
-    # 1. the frontier-cell list, in flat order
-    # (unused entries hold nx·ny, past every cell, so the list stays sorted for searchsorted)
-    idx = jnp.nonzero(fmask.reshape(-1), size=P, fill_value=nx * ny)[0].astype(jnp.int32)
     used = jnp.arange(P) < jnp.minimum(n_cells, P)
     idx_c = jnp.minimum(idx, nx * ny - 1)
     ci = idx_c // ny
@@ -146,11 +174,19 @@ def frontiers(map_: MapState, agent_pose: jax.Array) -> Frontiers:
     centre = origin + (jnp.stack([ci, cj], -1).astype(jnp.float32) + 0.5) * s
     rel = centre - agent_xy
     theta = jnp.arctan2(rel[:, 1], rel[:, 0])
-    order = jnp.lexsort((theta, comp))
+    # one int32 sort key: component (high bits), then the bearing quantised to 2π/L (2.4e-5
+    # rad for 2048 cells); bearings closer than that keep list order, which changes no gap by
+    # more than the quantum
+    levels = bearing_levels(P)
+    order = jnp.argsort(comp * levels + bearing_key(theta, levels))
     comp_s, th_s = comp[order], theta[order]
     pos = jnp.arange(P)
-    first = jnp.searchsorted(comp_s, comp_s, side="left")
-    last = jnp.searchsorted(comp_s, comp_s, side="right") - 1
+    # entries of a component are contiguous: its first position is the count of entries of
+    # earlier components
+    n_comp = _segment_sum(jnp.ones(P, jnp.int32), comp, P + 1)
+    first_of = jnp.cumsum(n_comp) - n_comp
+    first = first_of[comp_s]
+    last = first + n_comp[comp_s] - 1
     nxt = jnp.minimum(pos + 1, P - 1)
     gap = jnp.where(pos == last, th_s[first] + two_pi - th_s, th_s[nxt] - th_s)
     seg = jnp.minimum(comp_s, P)  # unused entries go to segment P (dropped below)
@@ -172,7 +208,7 @@ def frontiers(map_: MapState, agent_pose: jax.Array) -> Frontiers:
     counts = _segment_sum(jnp.ones(P, jnp.int32), cand, n_cand + 1)[:n_cand]
     ok = counts >= spec.min_frontier_cells
     key = jnp.where(ok, counts * n_cand + (n_cand - 1 - jnp.arange(n_cand)), -1)
-    top_key, top_cand = jax.lax.top_k(key, M)
+    top_key, top_cand = top_m(key, M)
     valid = top_key >= 0
     overflow = jnp.maximum(jnp.sum(ok, dtype=jnp.int32) - M, 0)
     slot_of_cand = jnp.full(n_cand + 1, M, jnp.int32).at[jnp.where(valid, top_cand, n_cand)].set(
@@ -188,8 +224,9 @@ def frontiers(map_: MapState, agent_pose: jax.Array) -> Frontiers:
                / jnp.maximum(size, 1).astype(jnp.float32)[:, None])
     fc = mean_ij + 0.5  # f in cell units
     f = origin + fc * s
-    out = (_segment_sum(axial[ci_s, cj_s], slot, M + 1)[:M].astype(jnp.float32)
-           + _segment_sum(diag[ci_s, cj_s], slot, M + 1)[:M].astype(jnp.float32) * _INV_SQRT2)
+    axial, diag = outward_parts(map_.explored, ci_s, cj_s)
+    out = (_segment_sum(axial, slot, M + 1)[:M].astype(jnp.float32)
+           + _segment_sum(diag, slot, M + 1)[:M].astype(jnp.float32) * _INV_SQRT2)
     norm = jnp.sqrt(jnp.sum(out * out, axis=-1, keepdims=True))
     to_f = f - agent_xy
     to_f_norm = jnp.sqrt(jnp.sum(to_f * to_f, axis=-1, keepdims=True))

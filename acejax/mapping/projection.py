@@ -18,14 +18,15 @@ def window_start(centre_cell: jax.Array, half: int, size: tuple[int, int],
     return jnp.clip(centre_cell - half, 0, hi)
 
 
-def project_block(spec: MapSpec, origin, start_xy, ks, K, T_c2w, wx, wy, image_hw):
+def project_block(spec: MapSpec, origin, start_xy, ks, K, T_c2w, wx, wy, image_hw,
+                  z_first: bool = False):
     """Project the voxel centres of a block into a view.
 
     Block voxels [start_x + a, start_y + b, ks[c]] for a < wx, b < wy; ``image_hw`` = (H, W).
-    Returns, each [wx, wy, len(ks)]: z f32 (camera-frame z-depth), pixel i32 (flat index
-    v·W + u of the nearest pixel, pixel (u, v) = (floor(u + 1/2), floor(v + 1/2)); 0 where
-    outside), in_image bool (in front of the camera and on the image), d2 f32 (squared distance
-    to the camera centre).
+    Returns, each [wx, wy, len(ks)] (or [len(ks), wx, wy] when ``z_first``, for reductions
+    over z): z f32 (camera-frame z-depth), pixel i32 (flat index v·W + u of the nearest pixel,
+    pixel (u, v) = (floor(u + 1/2), floor(v + 1/2)); 0 where outside), in_image bool (in front
+    of the camera and on the image), d2 f32 (squared distance to the camera centre).
     """
     H, W = image_hw
     s = spec.voxel_m
@@ -34,9 +35,11 @@ def project_block(spec: MapSpec, origin, start_xy, ks, K, T_c2w, wx, wy, image_h
     pz = origin[2] + (ks.astype(jnp.float32) + 0.5) * s
     t = T_c2w[:3, 3]
     R = T_c2w[:3, :3]
-    dx = (px - t[0])[:, None, None]
-    dy = (py - t[1])[None, :, None]
-    dz = (pz - t[2])[None, None, :]
+    dx, dy, dz = px - t[0], py - t[1], pz - t[2]
+    if z_first:
+        dx, dy, dz = dx[None, :, None], dy[None, None, :], dz[:, None, None]
+    else:
+        dx, dy, dz = dx[:, None, None], dy[None, :, None], dz[None, None, :]
     # camera frame = Rᵀ (p − t); each axis is a sum of three separable terms
     xc = R[0, 0] * dx + R[1, 0] * dy + R[2, 0] * dz
     yc = R[0, 1] * dx + R[1, 1] * dy + R[2, 1] * dz
@@ -50,3 +53,4 @@ def project_block(spec: MapSpec, origin, start_xy, ks, K, T_c2w, wx, wy, image_h
     pixel = jnp.where(in_image, v.astype(jnp.int32) * W + u.astype(jnp.int32), 0)
     d2 = dx * dx + dy * dy + dz * dz
     return zc, pixel, in_image, d2
+

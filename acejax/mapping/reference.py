@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from acejax.mapping.frontiers import HALF_PLANE_TOL, KAPPA_EPS
+from acejax.mapping.frontiers import HALF_PLANE_TOL, KAPPA_EPS, bearing_levels
 from acejax.mapping.state import TSDF_SCALE, MapSpec, MapState
 
 
@@ -171,7 +171,7 @@ def coverage(m: RefMap, depth, K, T_c2w, range_m: float | None = None) -> RefMap
 
 def frontier_cells(explored: np.ndarray, island_: np.ndarray):
     """(frontier bool [nx, ny], axial i64 [nx, ny, 2], diagonal i64 [nx, ny, 2]) by looping over
-    the 8 offsets; outward = axial + diagonal/√2."""
+    the 8 offsets; a cell's outward vector = axial + diagonal/√2."""
     nx, ny = explored.shape
     unexp = np.pad(~explored, 1, constant_values=False)
     has = np.zeros((nx, ny), bool)
@@ -222,13 +222,16 @@ class RefFrontier:
     target_cell: np.ndarray
 
 
-def split_by_bearing(bearings: np.ndarray, max_span_deg: float) -> np.ndarray:
+def split_by_bearing(bearings: np.ndarray, max_span_deg: float, levels: int) -> np.ndarray:
     """Sub-arc index of each bearing (rule 3 of :mod:`acejax.mapping.frontiers`), in float32
-    as the kernel so that cells on a sub-arc boundary fall on the same side."""
+    as the kernel so that cells on a sub-arc boundary fall on the same side. Bearings are
+    sorted by their quantised key (``levels`` levels), ties in list order, as the kernel."""
     f32 = np.float32
     two_pi = f32(2.0 * math.pi)
     max_span = f32(math.radians(max_span_deg))
-    th = np.sort(bearings.astype(f32), kind="stable")
+    scaled = (bearings.astype(f32) + f32(math.pi)) * f32(levels / (2 * math.pi))
+    key = np.clip(scaled.astype(np.int32), 0, levels - 1)
+    th = bearings.astype(f32)[np.argsort(key, kind="stable")]
     gaps = np.append(np.diff(th), (th[0] + two_pi) - th[-1]).astype(f32)
     k = int(np.argmax(gaps))  # the first widest gap
     start = th[(k + 1) % len(th)]
@@ -260,7 +263,8 @@ def frontiers(m: RefMap, agent_pose) -> tuple[list[RefFrontier], int, int]:
         centre = m.origin[:2] + (ij.astype(np.float32) + np.float32(0.5)) * np.float32(s)
         rel = centre - agent
         bearing = np.arctan2(rel[:, 1], rel[:, 0]).astype(np.float32)
-        piece = split_by_bearing(bearing, spec.max_frontier_span_deg)
+        piece = split_by_bearing(bearing, spec.max_frontier_span_deg,
+                                 bearing_levels(spec.max_frontier_cells))
         for p in sorted(set(piece.tolist())):
             cells = [c for c, q in zip(comp, piece) if q == p]
             if len(cells) >= spec.min_frontier_cells:

@@ -3,15 +3,15 @@
 
 For each view, a (2h+1) × (2h+1) × nz block of voxels around the camera (h from the 1.7 m
 integration range) is cut out with ``lax.dynamic_slice``; every voxel centre in it is projected
-into the depth image (nearest pixel, pixel centres at integers), and voxels within the range, in
-front of the camera, on a pixel with depth, and no farther than the truncation behind the surface
-take the truncated signed distance into their running average (weight +1, saturating). The
-signed distance is measured along the pixel's ray, (depth − voxel z-depth) · |p − c| / z, so the
-band of known voxels behind a surface is at most one truncation deep whatever the viewing angle
-(a z-depth difference alone reaches 1/cos 68° ≈ 2.6 truncations behind a wall at the corners of a
-120° image). It is divided by the truncation and clipped to [−1, 1]. The block is written back with
-``lax.dynamic_update_slice``, and the 2-D maps of its columns are re-derived from it: voxels
-outside the block did not change, so neither did the maps there.
+into the depth image (nearest pixel, pixel centres at integers), and voxels within the range,
+in front of the camera, on a pixel with depth, and no farther than the truncation behind the
+surface take the truncated signed distance into their running average (weight +1,
+saturating). The signed distance is measured along the pixel's ray, (depth − voxel z-depth) ·
+|p − c| / z, so the band of known voxels behind a surface is at most one truncation deep
+whatever the viewing angle (a z-depth difference alone reaches 1/cos 68° ≈ 2.6 truncations
+behind a wall at the corners of a 120° image); it is divided by the truncation and clipped to
+[−1, 1]. The block is written back with ``lax.dynamic_update_slice``, and the 2-D maps of its
+columns are re-derived from it: voxels outside the block did not change, nor did the maps there.
 """
 
 from __future__ import annotations
@@ -51,33 +51,58 @@ def column_maps(spec: MapSpec, tsdf: jax.Array, weight: jax.Array):
     return observed, obstacle
 
 
-def _fuse_view(spec: MapSpec, origin: jax.Array, carry, view):
-    """Fuse one view into the window around its camera. carry = (tsdf, weight, explored,
-    obstacle) of the whole grid; view = (depth [H, W], K [3, 3], T_c2w [4, 4])."""
-    tsdf_all, weight_all, explored_all, obstacle_all = carry
-    depth, K, T_c2w = view
+def _view_block(spec: MapSpec, origin: jax.Array, K: jax.Array, T_c2w: jax.Array, image_hw):
+    """Window start i32 [2] of a view and the projection of its block (see project_block)."""
     nx, ny, nz = spec.shape
     h = spec.tsdf_half
     wx, wy = spec.window(h)
-    H, W = depth.shape
     cam_cell = jnp.floor((T_c2w[:2, 3] - origin[:2]) / spec.voxel_m).astype(jnp.int32)
     start = window_start(cam_cell, h, (wx, wy), (nx, ny))
+    return start, project_block(spec, origin, start, jnp.arange(nz), K, T_c2w, wx, wy, image_hw)
+
+
+def _measurements(spec: MapSpec, origin: jax.Array, depth, K, T_c2w):
+    """Per view: window start i32 [V, 2], TSDF measurement f32 [V, wx, wy, nz] in [−1, 1] and
+    whether it applies, bool [V, wx, wy, nz].
+
+    Three stages, so that the depth lookup is a plain gather: the pixel of every voxel (a
+    ``lax.map`` over views, whose outputs XLA materialises), the gather, then the arithmetic
+    (the projection recomputed, cheaper than keeping it). Fused into the gather, the
+    projection ran in XLA's scalar gather loop: twice the CPU time.
+    """
+    image_hw = depth.shape[1:]
+    rng = spec.integration_range_m
+
+    def pixels(view):
+        start, (z, pixel, in_image, d2) = _view_block(spec, origin, *view, image_hw)
+        return start, jnp.where(in_image & (d2 <= rng * rng), pixel, -1)
+
+    start, pixel = jax.lax.map(pixels, (K, T_c2w))
+    d = jax.vmap(lambda im, px: im.reshape(-1)[jnp.maximum(px, 0)])(depth, pixel)
+
+    def measure(view, px, dv):
+        _, (z, _, _, d2) = _view_block(spec, origin, *view, image_hw)
+        # distance along the ray: z-depth difference × ray length per unit z (|p − c| / z);
+        # pixels without a hit give no measurement
+        sdf = jnp.where((px >= 0) & (dv > 0),
+                        (dv - z) * (jnp.sqrt(d2) / jnp.where(z > 1e-6, z, 1.0)), -jnp.inf)
+        trunc = spec.truncation_m
+        return jnp.clip(sdf / trunc, -1.0, 1.0), sdf >= -trunc
+
+    obs, update = jax.vmap(measure)((K, T_c2w), pixel, d)
+    return start, obs, update
+
+
+def _fuse_view(spec: MapSpec, carry, view):
+    """Fold one view's measurements into the window at ``start``. carry = (tsdf, weight,
+    explored, obstacle) of the whole grid; view = (start [2], obs, update [wx, wy, nz])."""
+    tsdf_all, weight_all, explored_all, obstacle_all = carry
+    start, obs, update = view
+    wx, wy, nz = obs.shape
     start2 = (start[0], start[1])
     start3 = (start[0], start[1], jnp.int32(0))
     tsdf = jax.lax.dynamic_slice(tsdf_all, start3, (wx, wy, nz))
     weight = jax.lax.dynamic_slice(weight_all, start3, (wx, wy, nz))
-
-    z, pixel, in_image, d2 = project_block(spec, origin, start, jnp.arange(nz), K, T_c2w,
-                                           wx, wy, (H, W))
-    # pixels without a hit give no measurement; the gathered depth feeds one expression only,
-    # so that XLA keeps a single fused gather
-    d = depth.reshape(-1)[pixel]
-    # distance along the ray: z-depth difference × ray length per unit z (|p − c| / z)
-    sdf = jnp.where(d > 0, (d - z) * (jnp.sqrt(d2) / jnp.where(z > 1e-6, z, 1.0)), -jnp.inf)
-    trunc = spec.truncation_m
-    rng = spec.integration_range_m
-    update = in_image & (d2 <= rng * rng) & (sdf >= -trunc)
-    obs = jnp.clip(sdf / trunc, -1.0, 1.0)
 
     w_old = weight.astype(jnp.float32)
     val_old = tsdf.astype(jnp.float32) * (1.0 / TSDF_SCALE)
@@ -118,11 +143,13 @@ def integrate(map_: MapState, obs) -> MapState:
                          f"[V, 4, 4] (one slot; vmap for a batch); got {depth.shape}, {K.shape}, "
                          f"{T.shape}")
 
+    views = _measurements(map_.spec, map_.origin, depth, K, T)
+
     def body(carry, view):
-        return _fuse_view(map_.spec, map_.origin, carry, view), None
+        return _fuse_view(map_.spec, carry, view), None
 
     carry = (map_.tsdf, map_.weight, map_.explored, map_.obstacle)
-    tsdf, weight, explored, obstacle = jax.lax.scan(body, carry, (depth, K, T))[0]
+    tsdf, weight, explored, obstacle = jax.lax.scan(body, carry, views)[0]
     map_ = MapState(origin=map_.origin, tsdf=tsdf, weight=weight, explored=explored,
                     obstacle=obstacle, coverage=map_.coverage, island=map_.island,
                     agent_cell=map_.agent_cell, spec=map_.spec)

@@ -44,9 +44,11 @@ def test_batch_equals_single_slot_calls(room):
                                               np.asarray(getattr(singles[b], name)), name)
             assert np.abs(np.asarray(got.tsdf, int) - np.asarray(singles[b].tsdf, int)).max() <= 1
             fr_slot = _slot(fr, b)
-            np.testing.assert_array_equal(np.asarray(fr_slot.cell_label), np.asarray(fr_b.cell_label))
-            np.testing.assert_allclose(np.asarray(fr_slot.kappa), np.asarray(fr_b.kappa), atol=1e-6)
-            np.testing.assert_array_equal(np.asarray(fr_slot.target_cell), np.asarray(fr_b.target_cell))
+            for name in ("cell_label", "target_cell", "valid", "reveal_mask"):
+                np.testing.assert_array_equal(np.asarray(getattr(fr_slot, name)),
+                                              np.asarray(getattr(fr_b, name)), name)
+            np.testing.assert_allclose(np.asarray(fr_slot.kappa), np.asarray(fr_b.kappa),
+                                       atol=1e-6)
     assert int(fr.count.sum()) > 0
 
 

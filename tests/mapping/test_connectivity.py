@@ -7,7 +7,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from acejax.mapping import reference as ref
-from acejax.mapping.connectivity import flood_fill, label_cell_list, pack_bits, unpack_bits
+from acejax.mapping.connectivity import (cell_list, flood_fill, label_cell_list, pack_bits,
+                                         unpack_bits)
 
 SHAPE = (40, 70)  # 70 is not a multiple of 32: padded words
 P = SHAPE[0] * SHAPE[1]  # room for every cell
@@ -85,3 +86,15 @@ def test_list_components_equal_bfs_components(seed, density):
         # one label per component: the list position of its smallest flat index
         assert set(lab[positions].tolist()) == {min(positions)}
     assert np.all(lab[n:] == P)
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.integers(0, 2 ** 31 - 1), st.floats(0.0, 0.3), st.sampled_from([1, 37, 300, 2800]))
+def test_cell_list_is_the_first_cells_in_flat_order(seed, density, capacity):
+    mask = _mask(seed, density)
+    idx, count = jax.jit(cell_list, static_argnums=1)(jnp.asarray(mask), capacity)
+    flat = np.flatnonzero(mask)
+    assert int(count) == len(flat)
+    n = min(capacity, len(flat))
+    np.testing.assert_array_equal(np.asarray(idx[:n]), flat[:n])
+    assert np.all(np.asarray(idx[n:]) == mask.size)
