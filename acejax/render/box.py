@@ -207,25 +207,25 @@ def _view_tiled(lo, hi, valid, T_c2w, K, width_p, height_p, tile, capacity):
     return untile(best), untile(best_id), unsure
 
 
-def _resolve_overflow(lo, hi, valid, T_c2w, K, best, best_id, unsure, tile, batch_tiles):
+def _resolve_overflow(scene, view_scene, T_c2w, K, best, best_id, unsure, tile, batch_tiles):
     """Redo the ``unsure`` tiles exactly, ``batch_tiles`` tiles per iteration: each tests every
     box inside its pyramid (in index order, so ties go to the lower index).
 
-    lo, hi [N, K, 3], valid [N, K] per view; best, best_id [N, Hp, Wp]; unsure [N, Tv, Tu].
+    view_scene [N] scene of each view; best, best_id [N, Hp, Wp]; unsure [N, Tv, Tu].
     """
     n, tv, tu = unsure.shape
-    k_max = lo.shape[1]
+    k_max = scene.capacity
     k_pad = -(-k_max // _CHUNK) * _CHUNK
     j = jnp.arange(tile)
 
     def redo(view, row, col):
-        Kv, Tv = K[view], T_c2w[view]
-        o = Tv[:3, 3]
-        rl, rh = lo[view] - o, hi[view] - o
-        centre, half = 0.5 * (rl + rh), 0.5 * (hi[view] - lo[view])
-        keep = (_inside(_tile_planes(Kv, Tv, tu, tile, 0)[col][None], centre, half)[0]
-                & _inside(_tile_planes(Kv, Tv, tv, tile, 1)[row][None], centre, half)[0]
-                & valid[view])
+        Kv, pose, s = K[view], T_c2w[view], view_scene[view]
+        o = pose[:3, 3]
+        rl, rh = scene.lo[s] - o, scene.hi[s] - o
+        centre, half = 0.5 * (rl + rh), 0.5 * (scene.hi[s] - scene.lo[s])
+        keep = (_inside(_tile_planes(Kv, pose, tu, tile, 0)[col][None], centre, half)[0]
+                & _inside(_tile_planes(Kv, pose, tv, tile, 1)[row][None], centre, half)[0]
+                & scene.valid[s])
         order = jnp.argsort(~keep, stable=True).astype(jnp.int32)  # kept boxes first
         count = jnp.sum(keep)
         listed = (jnp.arange(k_max) < count)[:, None]
@@ -234,7 +234,7 @@ def _resolve_overflow(lo, hi, valid, T_c2w, K, best, best_id, unsure, tile, batc
         ids = pad(order)
         u = (col * tile + j).astype(jnp.float32)[None, :]
         v = (row * tile + j).astype(jnp.float32)[:, None]
-        inv = tuple(_inverse(d) for d in _ray_dirs(Kv, Tv, u, v))
+        inv = tuple(_inverse(d) for d in _ray_dirs(Kv, pose, u, v))
 
         def step(state):
             c, b, bi = state
@@ -303,13 +303,12 @@ def _surface(lo, hi, rgb, instance, T_c2w, K, best, best_id, width, height):
             jnp.where(hit, row[..., 9].astype(jnp.int32), -1))
 
 
-def _flatten_views(scene: BoxScene, scene_idx, T_c2w, K):
-    """Per-view scene rows and cameras, flattened to N = B·V views."""
+def _flatten_views(scene_idx, T_c2w, K):
+    """Scene index [N], pose [N, 4, 4] and intrinsics [N, 3, 3] of the N = B·V views."""
     B, V = T_c2w.shape[:2]
     K = jnp.broadcast_to(jnp.asarray(K, jnp.float32), (B, V, 3, 3))
-    per_view = lambda a: jnp.repeat(a[scene_idx], V, axis=0)
-    rows = tuple(per_view(a) for a in (scene.lo, scene.hi, scene.valid, scene.rgb, scene.instance))
-    return rows, T_c2w.reshape(B * V, 4, 4).astype(jnp.float32), K.reshape(B * V, 3, 3)
+    view_scene = jnp.repeat(jnp.asarray(scene_idx, jnp.int32), V)
+    return view_scene, T_c2w.reshape(B * V, 4, 4).astype(jnp.float32), K.reshape(B * V, 3, 3)
 
 
 def _map_views(fn, chunk, *args):
@@ -325,11 +324,15 @@ def _map_views(fn, chunk, *args):
     return jax.tree.map(lambda a: a.reshape((-1,) + a.shape[2:])[:n], out)
 
 
-def _finish(rows, T, K, best, best_id, B, V, width, height, chunk):
-    lo, hi, _, rgb, inst = rows
+def _finish(scene, view_scene, T, K, best, best_id, B, V, width, height, chunk):
     crop = lambda a: a[:, :height, :width]
-    rgb_o, depth, instance = _map_views(partial(_surface, width=width, height=height), chunk,
-                                        lo, hi, rgb, inst, T, K, crop(best), crop(best_id))
+
+    def surface(s, pose, k, b, bi):
+        return _surface(scene.lo[s], scene.hi[s], scene.rgb[s], scene.instance[s], pose, k, b,
+                        bi, width, height)
+
+    rgb_o, depth, instance = _map_views(surface, chunk, view_scene, T, K, crop(best),
+                                        crop(best_id))
     unflat = lambda a: a.reshape((B, V) + a.shape[1:])
     return Obs(rgb=unflat(rgb_o), depth=unflat(depth), instance=unflat(instance), K=unflat(K),
                T_c2w=unflat(T))
@@ -365,17 +368,19 @@ def render_boxes(scene: BoxScene, scene_idx: jax.Array, T_c2w: jax.Array, K: jax
     tile = default_tile(width, height) if tile is None else tile
     chunk = default_view_chunk() if view_chunk == 0 else view_chunk
     width_p, height_p = -(-width // tile) * tile, -(-height // tile) * tile
-    rows, T, Kf = _flatten_views(scene, scene_idx, T_c2w, K)
-    lo, hi, valid = rows[:3]
-    best, best_id, unsure = _map_views(partial(
-        _view_tiled, width_p=width_p, height_p=height_p, tile=tile, capacity=capacity), chunk,
-        lo, hi, valid, T, Kf)
+    view_scene, T, Kf = _flatten_views(scene_idx, T_c2w, K)
+
+    def tiled(s, pose, k):
+        return _view_tiled(scene.lo[s], scene.hi[s], scene.valid[s], pose, k, width_p, height_p,
+                           tile, capacity)
+
+    best, best_id, unsure = _map_views(tiled, chunk, view_scene, T, Kf)
     n_tiles = unsure.size
     if overflow_batch is None:
         overflow_batch = max(4, n_tiles // 256)
-    best, best_id = _resolve_overflow(lo, hi, valid, T, Kf, best, best_id, unsure, tile,
+    best, best_id = _resolve_overflow(scene, view_scene, T, Kf, best, best_id, unsure, tile,
                                       min(overflow_batch, n_tiles))
-    return _finish(rows, T, Kf, best, best_id, B, V, width, height, chunk)
+    return _finish(scene, view_scene, T, Kf, best, best_id, B, V, width, height, chunk)
 
 
 @partial(jax.jit, static_argnames=("width", "height"))
@@ -384,9 +389,10 @@ def render_boxes_reference(scene: BoxScene, scene_idx: jax.Array, T_c2w: jax.Arr
     """Brute-force reference of :func:`render_boxes`: every pixel tests every box (plain
     vectorised slab test and argmin). Same signature and output; for tests and benchmarks."""
     B, V = T_c2w.shape[:2]
-    rows, T, Kf = _flatten_views(scene, scene_idx, T_c2w, K)
+    view_scene, T, Kf = _flatten_views(scene_idx, T_c2w, K)
 
-    def view(lo, hi, valid, T, K):
+    def view(s, T, K):
+        lo, hi, valid = scene.lo[s], scene.hi[s], scene.valid[s]
         o = T[:3, 3]
         inv = jnp.stack([_inverse(d) for d in _image_dirs(K, T, width, height)], -1)
         t1, t2 = (lo - o) * inv[..., None, :], (hi - o) * inv[..., None, :]  # [H, W, K, 3]
@@ -398,5 +404,5 @@ def render_boxes_reference(scene: BoxScene, scene_idx: jax.Array, T_c2w: jax.Arr
         best = jnp.min(t, -1)
         return jnp.where(jnp.isfinite(best), best, _BIG), best_id
 
-    best, best_id = jax.vmap(view)(rows[0], rows[1], rows[2], T, Kf)
-    return _finish(rows, T, Kf, best, best_id, B, V, width, height, None)
+    best, best_id = jax.vmap(view)(view_scene, T, Kf)
+    return _finish(scene, view_scene, T, Kf, best, best_id, B, V, width, height, None)

@@ -115,7 +115,7 @@ def pack_meshes(meshes: list[TriangleMesh], device: str | None = None) -> MeshSc
         points = wp.array(np.asarray(m.vertices, np.float32), dtype=wp.vec3, device=device)
         indices = wp.array(np.asarray(m.faces, np.int32).reshape(-1), dtype=wp.int32,
                            device=device)
-        mesh = wp.Mesh(points=points, indices=indices)
+        mesh = wp.Mesh(points=points, indices=indices, bvh_constructor="sah")
         with _LIVE_LOCK:
             _LIVE[int(mesh.id)] = mesh
         ids.append([(int(mesh.id) >> 32) & 0xFFFFFFFF, int(mesh.id) & 0xFFFFFFFF])
