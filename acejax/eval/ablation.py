@@ -1,0 +1,342 @@
+"""Ablation and replacement tables in the layout of the paper's Tables 4-7 (§V-E, §V-F, §VI-A).
+
+- Table 4 (answer-oriented, LLM-Match and LLM-Match SPL) and Table 5 (goal-oriented, SR and
+  SPL, DP = EVPLV): Baseline-1, Baseline-2, the progressive rows (DP w/o verify, DP, +AHS,
+  +VFR, +HLP = full ACE) with Δ to the adjacent previous row, and the leave-one-out rows with Δ
+  to full ACE.
+- Table 6: ACE w. bbox against ACE (Δ to ACE).
+- Table 7: one run per VLM backend: metric, SPL, price per million input/output tokens, tokens
+  and cost actually spent.
+
+Metrics are percentages with 95% bootstrap CIs over units (EQA questions and OVON episodes; GOAT
+subtasks, as ``acejax.eval.summary``); Δ is the difference of the two rows' means, with a
+paired bootstrap CI over the units both rows evaluated.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from dataclasses import dataclass
+
+import numpy as np
+
+from acejax.eval.metrics import bootstrap_ci
+from acejax.eval.summary import LABELS, TASK_METRICS
+
+
+class AblationError(ValueError):
+    """A table that cannot be built from the given records or settings."""
+
+
+@dataclass(frozen=True)
+class Row:
+    """One table row: the configuration (``acejax.run.methods`` name), its label, the component
+    marks (DP, AHS, VFR, HLP), the row Δ is computed against and its section."""
+
+    method: str
+    label: str
+    marks: tuple[str, str, str, str]
+    ref: str | None
+    section: str
+
+
+Y, N, NA = "✓", "×", "--"
+
+
+def _component_rows(dp: str) -> tuple[Row, ...]:
+    return (
+        Row("baseline-1", "Baseline-1 (holistic)", (NA, NA, N, N), None, "baselines"),
+        Row("baseline-2", "Baseline-2 (separated)", (N, N, N, N), "baseline-1", "baselines"),
+        Row("dp-no-verify", f"{dp} w/o verify", ("loc. only", N, N, N), "baseline-2",
+            "progressive"),
+        Row("dp", dp, (Y, N, N, N), "dp-no-verify", "progressive"),
+        Row("dp+ahs", f"{dp}+AHS", (Y, Y, N, N), "dp", "progressive"),
+        Row("dp+ahs+vfr", f"{dp}+AHS+VFR", (Y, Y, Y, N), "dp+ahs", "progressive"),
+        Row("ace", f"{dp}+AHS+VFR+HLP (full ACE)", (Y, Y, Y, Y), "dp+ahs+vfr", "progressive"),
+        Row("no-dp", f"w/o {dp}", (N, Y, Y, Y), "ace", "leave-one-out"),
+        Row("no-ahs", "w/o AHS", (Y, N, Y, Y), "ace", "leave-one-out"),
+        Row("no-vfr", "w/o VFR", (Y, Y, N, Y), "ace", "leave-one-out"),
+        Row("no-hlp", "w/o HLP", (Y, Y, Y, N), "ace", "leave-one-out"),
+    )
+
+
+@dataclass(frozen=True)
+class Table:
+    number: int
+    title: str
+    goal: bool  # goal-oriented tasks (ovon, goat) rather than EQA
+    rows: tuple[Row, ...]
+
+
+TABLES: dict[int, Table] = {
+    4: Table(4, "Ablation of ACE components, answer-oriented (paper Table 4)", False,
+             _component_rows("DP")),
+    5: Table(5, "Ablation of ACE components, goal-oriented (paper Table 5; DP = EVPLV)", True,
+             _component_rows("EVPLV")),
+    6: Table(6, "Bbox-based localization against evidential visual points (paper Table 6)",
+             True, (Row("ace-bbox", "ACE w. bbox", (Y, Y, Y, Y), "ace", "bbox"),
+                    Row("ace", "ACE", (Y, Y, Y, Y), None, "bbox"))),
+}
+
+
+def tables_for(spec: str, tasks: set[str]) -> list[int]:
+    """Table numbers for ``--table`` (auto | 4 | 5 | 6 | all) given the suite's tasks."""
+    goal = bool(tasks & {"ovon", "goat"})
+    if spec == "auto":
+        out = ([4] if "eqa" in tasks else []) + ([5] if goal else [])
+    elif spec == "all":
+        out = ([4] if "eqa" in tasks else []) + ([5, 6] if goal else [])
+    elif spec in ("4", "5", "6"):
+        out = [int(spec)]
+    else:
+        raise AblationError(f"--table {spec!r}: one of auto, 4, 5, 6, all")
+    for t in out:
+        if TABLES[t].goal and not goal:
+            raise AblationError(f"Table {t} needs goal-oriented episodes (ovon, goat); the suite "
+                                f"has {sorted(tasks)}")
+        if not TABLES[t].goal and "eqa" not in tasks:
+            raise AblationError(f"Table {t} needs EQA questions; the suite has {sorted(tasks)}")
+    if not out:
+        raise AblationError(f"no table applies to tasks {sorted(tasks)}")
+    return out
+
+
+def methods_for(tables: list[int], only: list[str] | None = None) -> list[str]:
+    """The configurations a set of tables needs (in table order), optionally restricted."""
+    names = list(dict.fromkeys(r.method for t in tables for r in TABLES[t].rows))
+    if only is None:
+        return names
+    unknown = [m for m in only if m not in names]
+    if unknown:
+        raise AblationError(f"--rows {unknown[0]!r} is not a row of Table(s) "
+                            f"{', '.join(map(str, tables))}; rows: {', '.join(names)}")
+    return [m for m in names if m in only]
+
+
+# ---------------------------------------------------------------------------- values
+
+
+def unit_values(records: list[dict], task: str, metric: str) -> dict:
+    """{unit key: value in [0, 1]}; units are episodes, GOAT subtasks ((episode, k) keys)."""
+    out = {}
+    for r in records:
+        if r["task"] != task:
+            continue
+        if task == "goat":
+            key = "success" if metric == "sr" else "spl"
+            for k, s in enumerate(r["subtasks"]):
+                out[(r["episode_id"], k)] = float(s[key])
+        else:
+            out[r["episode_id"]] = float(r[metric])
+    return out
+
+
+def paired_delta(a: dict, b: dict, n_boot: int = 2000, seed: int = 0):
+    """Mean(a) − mean(b) over all units of each, and a bootstrap CI of the mean paired
+    difference over their common units (None where they share none)."""
+    if not a or not b:
+        return None, None, 0
+    delta = float(np.mean(list(a.values())) - np.mean(list(b.values())))
+    common = [k for k in a if k in b]
+    if not common:
+        return delta, None, 0
+    d = np.array([a[k] - b[k] for k in common])
+    _, lo, hi = bootstrap_ci(d, n_boot=n_boot, seed=seed)
+    return delta, [lo, hi], len(common)
+
+
+def _resolve_ref(row: Row, rows: dict[str, Row], present: set[str]) -> str | None:
+    """The row's reference, walking back the chain past configurations not in the run."""
+    ref = row.ref
+    while ref is not None and ref not in present:
+        ref = rows[ref].ref if ref in rows else None
+    return ref
+
+
+def build_table(records: list[dict], number: int, task: str, seed: int = 0) -> dict:
+    """Table ``number`` for ``task`` from one run's records: rows with marks, metrics, CIs and
+    Δ to their reference rows (percent)."""
+    table = TABLES[number]
+    if table.goal != (task != "eqa"):
+        raise AblationError(f"Table {number} is {'goal' if table.goal else 'answer'}-oriented; "
+                            f"task {task!r} is not")
+    metrics = TASK_METRICS[task]
+    by = {}
+    for r in records:
+        if r["task"] == task:
+            by.setdefault(r["config"], []).append(r)
+    rows_by = {r.method: r for r in table.rows}
+    present = {m for m in rows_by if m in by}
+    if not present:
+        raise AblationError(f"Table {number}: no records of its configurations for task {task}")
+    out = []
+    for row in table.rows:
+        if row.method not in present:
+            continue
+        ref = _resolve_ref(row, rows_by, present)
+        entry = {"method": row.method, "label": row.label, "section": row.section,
+                 "marks": dict(zip(("DP", "AHS", "VFR", "HLP"), row.marks)), "ref": ref,
+                 "units": 0}
+        for m in metrics:
+            vals = unit_values(by[row.method], task, m)
+            mean, lo, hi = bootstrap_ci(list(vals.values()), seed=seed)
+            entry["units"] = len(vals)
+            entry[m] = round(100 * mean, 2)
+            entry[m + "_ci"] = [round(100 * lo, 2), round(100 * hi, 2)]
+            if ref is not None:
+                d, ci, n = paired_delta(vals, unit_values(by[ref], task, m), seed=seed)
+                entry[m + "_delta"] = None if d is None else round(100 * d, 2)
+                entry[m + "_delta_ci"] = None if ci is None else [round(100 * c, 2) for c in ci]
+                entry["matched"] = n
+        out.append(entry)
+    return {"table": number, "title": table.title, "task": task, "metrics": list(metrics),
+            "rows": out}
+
+
+def _fmt_delta(d, ci) -> str:
+    if d is None:
+        return "--"
+    s = f"{d:+.1f}"
+    return s + (f" [{ci[0]:+.1f}, {ci[1]:+.1f}]" if ci else "")
+
+
+def table_markdown(t: dict) -> str:
+    ms = t["metrics"]
+    head = ["Method", "DP", "AHS", "VFR", "HLP", "n"]
+    for m in ms:
+        head += [f"{LABELS[m]} ↑ [95% CI]", "Δ [95% CI]"]
+    lines = [f"**Table {t['table']}** ({t['task']}): {t['title']}. Δ: progressive rows against "
+             "the previous row, leave-one-out rows against full ACE, percentage points.", "",
+             "| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
+    section = None
+    for r in t["rows"]:
+        if section is not None and r["section"] != section:
+            lines.append("| " + " | ".join([""] * len(head)) + " |")
+        section = r["section"]
+        cells = [r["label"], *r["marks"].values(), str(r["units"])]
+        for m in ms:
+            lo, hi = r[m + "_ci"]
+            cells.append(f"{r[m]:.1f} [{lo:.1f}, {hi:.1f}]")
+            cells.append(_fmt_delta(r.get(m + "_delta"), r.get(m + "_delta_ci")))
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def table_csv(t: dict) -> str:
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    ms = t["metrics"]
+    w.writerow(["table", "task", "method", "label", "section", "DP", "AHS", "VFR", "HLP", "units",
+                "ref"] + [c for m in ms for c in (m, m + "_lo", m + "_hi", m + "_delta",
+                                                  m + "_delta_lo", m + "_delta_hi")])
+    for r in t["rows"]:
+        line = [t["table"], t["task"], r["method"], r["label"], r["section"],
+                *r["marks"].values(), r["units"], r["ref"] or ""]
+        for m in ms:
+            dci = r.get(m + "_delta_ci") or ["", ""]
+            d = r.get(m + "_delta")
+            line += [r[m], *r[m + "_ci"], "" if d is None else d, *dci]
+        w.writerow(line)
+    return buf.getvalue()
+
+
+# ---------------------------------------------------------------------------- Table 7
+
+
+@dataclass(frozen=True)
+class Backend:
+    """One ``--vlm-set`` entry: ``sim[:strength][@price-model]`` or
+    ``openai:MODEL[@price-model]`` (price-model: price the tokens as this model)."""
+
+    label: str
+    vlm: str  # as ``acejax run --vlm``: "sim:weak", "openai"
+    model: str | None
+    price_model: str | None
+
+    @property
+    def slug(self) -> str:
+        return "".join(c if c.isalnum() or c in "-." else "-" for c in self.label).strip("-")
+
+
+def parse_vlm_set(text: str) -> list[Backend]:
+    out = []
+    for entry in (e.strip() for e in text.split(",")):
+        if not entry:
+            continue
+        label, _, price = entry.partition("@")
+        kind, _, rest = label.partition(":")
+        if kind == "sim":
+            if rest not in ("", "strong", "medium", "weak"):
+                raise AblationError(f"--vlm-set {entry!r}: simulated strengths are strong, "
+                                    "medium, weak")
+            out.append(Backend(label, label, None, price or None))
+        elif kind == "openai":
+            if not rest:
+                raise AblationError(f"--vlm-set {entry!r}: openai needs a model (openai:gpt-4o)")
+            out.append(Backend(label, "openai", rest, price or None))
+        else:
+            raise AblationError(f"--vlm-set {entry!r}: entries are sim[:strength][@model] or "
+                                "openai:MODEL[@model]")
+    labels = [b.label for b in out]
+    if not out or len(set(labels)) != len(labels):
+        raise AblationError(f"--vlm-set {text!r}: needs distinct entries")
+    return out
+
+
+def vlm_row(backend: Backend, model_name: str, records: list[dict], task: str, prices,
+            seed: int = 0) -> dict:
+    """One Table 7 row: metric and SPL with CIs, price, tokens and cost of paid requests."""
+    from acejax.run.instrument import record_sources, record_tokens
+    m1, m2 = TASK_METRICS[task]
+    recs = [r for r in records if r["task"] == task]
+    row = {"vlm": backend.label, "model": model_name, "priced_as": backend.price_model or model_name,
+           "task": task, "units": 0}
+    for key, m in (("metric", m1), ("spl", m2)):
+        vals = list(unit_values(recs, task, m).values())
+        mean, lo, hi = bootstrap_ci(vals, seed=seed)
+        row["units"] = len(vals)
+        row[key], row[key + "_ci"] = round(100 * mean, 2), [round(100 * lo, 2), round(100 * hi, 2)]
+    row["metric_name"] = LABELS[m1]
+    tin = sum(record_tokens(r)[0] for r in recs)
+    tout = sum(record_tokens(r)[1] for r in recs)
+    src = [record_sources(r) for r in recs]
+    row["requests"] = int(sum(s["requests"] for s in src if s))
+    row["sent"] = int(sum(s["sent"] for s in src if s))
+    row["tokens_in"], row["tokens_out"] = int(tin), int(tout)
+    price = prices.get(row["priced_as"])
+    row["price_in_per_m"] = None if price is None else price.input_per_m
+    row["price_out_per_m"] = None if price is None else price.output_per_m
+    row["cost_usd"] = None if price is None else round(price.cost(tin, tout), 6)
+    return row
+
+
+def vlm_markdown(rows: list[dict]) -> str:
+    head = ["Task", "VLM", "priced as", "Cost ($/M in / out)", "metric ↑ [95% CI]",
+            "SPL ↑ [95% CI]", "n", "requests (paid)", "tokens in / out", "cost spent ($)"]
+    lines = ["**Table 7**: replacement of VLMs (one run per backend, its own fresh cache).", "",
+             "| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
+    for r in rows:
+        price = ("unpriced" if r["price_in_per_m"] is None
+                 else f"${r['price_in_per_m']:.2f} / ${r['price_out_per_m']:.2f}")
+        cost = "--" if r["cost_usd"] is None else f"{r['cost_usd']:.4f}"
+        lines.append("| " + " | ".join([
+            r["task"], r["vlm"], r["priced_as"], price,
+            f"{r['metric_name']} {r['metric']:.1f} [{r['metric_ci'][0]:.1f}, {r['metric_ci'][1]:.1f}]",
+            f"{r['spl']:.1f} [{r['spl_ci'][0]:.1f}, {r['spl_ci'][1]:.1f}]", str(r["units"]),
+            f"{r['requests']} ({r['sent']})", f"{r['tokens_in']} / {r['tokens_out']}", cost]) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def vlm_csv(rows: list[dict]) -> str:
+    buf = io.StringIO()
+    cols = ["task", "vlm", "model", "priced_as", "price_in_per_m", "price_out_per_m",
+            "metric_name", "metric", "metric_lo", "metric_hi", "spl", "spl_lo", "spl_hi", "units",
+            "requests", "sent", "tokens_in", "tokens_out", "cost_usd"]
+    w = csv.writer(buf)
+    w.writerow(cols)
+    for r in rows:
+        flat = {**r, "metric_lo": r["metric_ci"][0], "metric_hi": r["metric_ci"][1],
+                "spl_lo": r["spl_ci"][0], "spl_hi": r["spl_ci"][1]}
+        w.writerow(["" if flat[c] is None else flat[c] for c in cols])
+    return buf.getvalue()

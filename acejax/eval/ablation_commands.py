@@ -1,0 +1,155 @@
+"""Ablation tables in one batched run: ``acejax ablate --suite NAME [--table 4|5|6]``.
+
+Every row's configuration runs as slots of one run (OUT/episodes.jsonl, resumable); tables go to
+OUT as table<N>_<task>.md / .csv / .png and tables.json. With ``--vlm-set`` the suite runs once
+per backend instead (OUT/vlm/<backend>/, each with its own fresh cache) and Table 7 is written
+(table7.md / .csv / .json).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+from acejax.run.experiment import (RUN_DEFAULTS, ExperimentError, add_run_arguments,
+                                   manifest_of, resolve, run_settings, sim_config)
+
+ABLATE_DEFAULTS = {**RUN_DEFAULTS, "table": "auto", "rows": None, "vlm_set": None,
+                   "methods": "ace"}
+
+
+def add_arguments(p) -> None:
+    add_run_arguments(p)
+    p.add_argument("--table", default=None, help="auto (4 for EQA, 5 for goal tasks), 4, 5, 6 "
+                                                 "(ACE w. bbox) or all")
+    p.add_argument("--rows", default=None,
+                   help="comma-separated subset of the table's configurations")
+    p.add_argument("--vlm-set", default=None,
+                   help="Table 7: comma-separated backends, sim[:strength][@price-model] or "
+                        "openai:MODEL[@price-model], one run each")
+    p.add_argument("--methods", default=None,
+                   help="configurations of each --vlm-set run (default ace)")
+
+
+def _split(v) -> list[str] | None:
+    if v is None:
+        return None
+    items = v if isinstance(v, list) else str(v).split(",")
+    return [s.strip() for s in items if str(s).strip()]
+
+
+def _write(path: Path, text: str) -> None:
+    from acejax.run.sweep_commands import write_text
+    write_text(path, text)
+
+
+def _run(s, suite, methods, out: Path, vlm: str, model, price_model=None) -> list[dict]:
+    from acejax.run import sweep as sw
+    from acejax.run.commands import build_queue, jobs_for
+    if not s["resume"] and (out / "episodes.jsonl").exists():
+        raise SystemExit(f"acejax ablate: {out}/episodes.jsonl exists; pass --resume or another --out")
+    sim, settings = sim_config(s), run_settings(s)
+    out.mkdir(parents=True, exist_ok=True)
+    sw.check_manifest(out, manifest_of({**s, "vlm": vlm, "model": model}, command="ablate",
+                                       methods=methods, price_model=price_model,
+                                       budget_eqa=settings.budget_eqa,
+                                       budget_goal=settings.budget_goal), s["resume"])
+    configs, jobs = jobs_for(suite, methods, s["episodes"])
+    queue = build_queue(vlm, suite.bank, model, s["base_url"], s["vlm_seed"],
+                        s["cache"] if s["cache"] and not s["vlm_set"] else out / "vlm-cache.sqlite")
+    if price_model:
+        queue.price_model = price_model
+    try:
+        return sw.evaluate(suite, configs, jobs, queue, sim, out, settings, s["resume"])
+    finally:
+        queue.close()
+
+
+def main(args) -> int:
+    from acejax.eval import ablation as ab
+    from acejax.run.commands import write_summary
+    from acejax.run.methods import method
+    from acejax.run.sweep import write_json
+    from acejax.tasks.suites import SUITES, build_suite
+    try:
+        s = resolve(args, "ablate", ABLATE_DEFAULTS)
+        if s["suite"] not in SUITES:
+            raise ExperimentError(f"unknown suite {s['suite']!r}; known: {', '.join(SUITES)}")
+        backends = ab.parse_vlm_set(",".join(_split(s["vlm_set"]))) if s["vlm_set"] else None
+        vlm_methods = _split(s["methods"]) or ["ace"]
+        for m in vlm_methods:
+            method(m)
+    except ValueError as e:
+        raise SystemExit(f"acejax ablate: {e}")
+    out = Path(s["out"] or f"runs/ablate-{s['suite']}")
+    t0 = time.time()
+    suite = build_suite(s["suite"], sim_config(s))
+    tasks = ({"eqa"} if suite.questions else set()) | ({"ovon"} if suite.ovon else set()) | \
+        ({"goat"} if suite.goat else set())
+    if s["episodes"] is not None:  # jobs_for takes the first N episodes in this task order
+        order = ["eqa"] * len(suite.questions) + ["ovon"] * len(suite.ovon) + ["goat"] * len(suite.goat)
+        tasks = set(order[:s["episodes"]])
+    if backends is not None:
+        return _vlm_table(s, suite, backends, vlm_methods, tasks, out, t0)
+    try:
+        numbers = ab.tables_for(str(s["table"]), tasks)
+        methods = ab.methods_for(numbers, _split(s["rows"]))
+    except ValueError as e:
+        raise SystemExit(f"acejax ablate: {e}")
+    sys.stderr.write(f"acejax ablate: Table(s) {', '.join(map(str, numbers))}: "
+                     f"{len(methods)} configurations in one run\n")
+    records = _run(s, suite, methods, out, s["vlm"], s["model"])
+    write_summary(out, records)
+    built = []
+    for n in numbers:
+        for task in sorted(tasks):
+            if ab.TABLES[n].goal != (task != "eqa"):
+                continue
+            t = ab.build_table(records, n, task)
+            built.append(t)
+            stem = out / f"table{n}_{task}"
+            _write(stem.with_suffix(".md"), ab.table_markdown(t))
+            _write(stem.with_suffix(".csv"), ab.table_csv(t))
+            _plot_table(t, stem.with_suffix(".png"))
+            sys.stdout.write(ab.table_markdown(t) + "\n")
+    write_json(out / "tables.json", {"tables": built})
+    sys.stdout.write(f"{len(records)} episodes in {time.time() - t0:.0f} s; results in {out}\n")
+    return 0
+
+
+def _plot_table(t: dict, path: Path) -> None:
+    from acejax.eval.plots import metric_bars
+    from acejax.eval.summary import LABELS
+    metric_bars(t["rows"], [(m, LABELS[m]) for m in t["metrics"]], "label", path,
+                title=f"Table {t['table']} ({t['task']})")
+
+
+def _vlm_table(s, suite, backends, methods, tasks, out: Path, t0: float) -> int:
+    from acejax.eval import ablation as ab
+    from acejax.perception.pricing import PriceTable
+    from acejax.run.sweep import write_json
+    prices = PriceTable()
+    rows = []
+    for b in backends:
+        sys.stderr.write(f"acejax ablate: VLM {b.label} ({', '.join(methods)})\n")
+        records = _run(s, suite, methods, out / "vlm" / b.slug, b.vlm, b.model, b.price_model)
+        model = b.model or f"simulated-{b.vlm.partition(':')[2] or 'strong'}"
+        for task in sorted(tasks):
+            for m in methods:
+                recs = [r for r in records if r["config"] == m]
+                row = ab.vlm_row(b, model, recs, task, prices)
+                row["config"] = m
+                rows.append(row)
+    write_json(out / "table7.json", {"rows": rows})
+    from acejax.run.sweep_commands import write_text
+    write_text(out / "table7.md", ab.vlm_markdown(rows))
+    write_text(out / "table7.csv", ab.vlm_csv(rows))
+    from acejax.eval.plots import metric_bars
+    for task in sorted(tasks):
+        trows = [dict(r, label=f"{r['vlm']} ({r['config']})") for r in rows if r["task"] == task]
+        metric_bars(trows, [("metric", trows[0]["metric_name"]), ("spl", "SPL")], "label",
+                    out / f"table7_{task}.png", title=f"Table 7 ({task})")
+    sys.stdout.write(ab.vlm_markdown(rows))
+    sys.stdout.write(f"\nresults in {out} ({time.time() - t0:.0f} s)\n")
+    return 0

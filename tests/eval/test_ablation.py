@@ -1,0 +1,119 @@
+"""Ablation tables (Tables 4-7 layout) from hand-made records."""
+
+import csv
+import io
+
+import pytest
+
+from acejax.eval import ablation as ab
+from acejax.perception.pricing import PriceTable
+
+
+def eqa(config, eid, score, spl_factor=1.0):
+    m = (score - 1) / 4
+    return {"config": config, "task": "eqa", "episode_id": eid, "llm_match": m,
+            "llm_match_spl": m * spl_factor}
+
+
+def goat(config, eid, successes):
+    return {"config": config, "task": "goat", "episode_id": eid,
+            "subtasks": [{"success": s, "spl": 0.5 * s} for s in successes]}
+
+
+SCORES = {"baseline-1": (1, 3), "baseline-2": (3, 3), "dp-no-verify": (3, 5), "dp": (5, 5),
+          "dp+ahs": (5, 5), "dp+ahs+vfr": (5, 5), "ace": (5, 5), "no-dp": (1, 5),
+          "no-ahs": (3, 5), "no-vfr": (5, 5), "no-hlp": (5, 3)}
+
+
+def _records(only=None):
+    return [eqa(m, f"q{i}", s) for m, ss in SCORES.items() if only is None or m in only
+            for i, s in enumerate(ss)]
+
+
+def test_table4_deltas_follow_the_papers_references():
+    t = ab.build_table(_records(), 4, "eqa")
+    rows = {r["method"]: r for r in t["rows"]}
+    assert [r["method"] for r in t["rows"]] == list(SCORES)
+    assert rows["baseline-1"]["llm_match"] == 25.0 and "llm_match_delta" not in rows["baseline-1"]
+    # progressive: against the previous row
+    assert rows["baseline-2"]["llm_match_delta"] == 25.0  # 50 - 25
+    assert rows["dp-no-verify"]["ref"] == "baseline-2"
+    assert rows["dp-no-verify"]["llm_match_delta"] == 25.0  # 75 - 50
+    assert rows["dp"]["llm_match_delta"] == 25.0 and rows["dp+ahs"]["llm_match_delta"] == 0.0
+    # leave-one-out: against full ACE
+    assert rows["no-dp"]["ref"] == "ace" and rows["no-dp"]["llm_match_delta"] == -50.0
+    assert rows["no-hlp"]["llm_match_delta"] == -25.0
+    # paired CI over the two shared questions: differences (-100, 0) -> mean -50
+    lo, hi = rows["no-dp"]["llm_match_delta_ci"]
+    assert lo == -100.0 and hi == 0.0 and rows["no-dp"]["matched"] == 2
+    assert rows["dp"]["marks"] == {"DP": "✓", "AHS": "×", "VFR": "×", "HLP": "×"}
+    assert rows["baseline-1"]["marks"]["DP"] == "--"
+
+
+def test_subset_walks_the_reference_chain_back():
+    t = ab.build_table(_records({"baseline-2", "dp", "ace", "no-hlp"}), 4, "eqa")
+    rows = {r["method"]: r for r in t["rows"]}
+    assert rows["dp"]["ref"] == "baseline-2"  # dp-no-verify absent: the nearest earlier row
+    assert rows["ace"]["ref"] == "dp" and rows["baseline-2"]["ref"] is None
+    assert rows["no-hlp"]["ref"] == "ace"
+
+
+def test_table5_scores_goat_subtasks_and_table6_compares_with_ace():
+    recs = [goat("ace", "e", [1, 1, 1, 0]), goat("ace-bbox", "e", [1, 0, 0, 0]),
+            goat("no-ahs", "e", [1, 1, 0, 0])]
+    t5 = ab.build_table(recs, 5, "goat")
+    assert [r["method"] for r in t5["rows"]] == ["ace", "no-ahs"]
+    assert t5["rows"][0]["sr"] == 75.0 and t5["rows"][0]["spl"] == 37.5
+    assert t5["rows"][1]["sr_delta"] == -25.0 and t5["rows"][0]["label"].startswith("EVPLV+AHS")
+    t6 = ab.build_table(recs, 6, "goat")
+    assert [r["method"] for r in t6["rows"]] == ["ace-bbox", "ace"]
+    assert t6["rows"][0]["sr_delta"] == -50.0 and t6["rows"][0]["units"] == 4
+    with pytest.raises(ab.AblationError, match="goal-oriented"):
+        ab.build_table(recs, 5, "eqa")
+    with pytest.raises(ab.AblationError, match="no records"):
+        ab.build_table(recs, 4, "eqa")
+
+
+def test_markdown_and_csv():
+    t = ab.build_table(_records(), 4, "eqa")
+    md = ab.table_markdown(t)
+    assert "| Baseline-2 (separated) | × | × | × | × | 2 | 50.0 [50.0, 50.0] | +25.0" in md
+    assert "DP+AHS+VFR+HLP (full ACE)" in md and "w/o DP" in md
+    rows = list(csv.DictReader(io.StringIO(ab.table_csv(t))))
+    assert len(rows) == 11 and rows[7]["method"] == "no-dp" and float(rows[7]["llm_match_delta"]) == -50
+
+
+def test_tables_for_and_methods_for():
+    assert ab.tables_for("auto", {"eqa", "goat"}) == [4, 5]
+    assert ab.tables_for("all", {"ovon"}) == [5, 6]
+    with pytest.raises(ab.AblationError, match="needs goal-oriented"):
+        ab.tables_for("6", {"eqa"})
+    with pytest.raises(ab.AblationError, match="needs EQA"):
+        ab.tables_for("4", {"goat"})
+    assert ab.methods_for([5, 6])[-1] == "ace-bbox" and len(ab.methods_for([5, 6])) == 12
+    assert ab.methods_for([4], ["no-dp", "ace"]) == ["ace", "no-dp"]
+    with pytest.raises(ab.AblationError, match="not a row"):
+        ab.methods_for([4], ["ace-bbox"])
+
+
+def test_vlm_set_parsing_and_table7_row_cost():
+    bs = ab.parse_vlm_set("sim:strong@gpt-4o, sim:weak, openai:Qwen/Qwen3.5-397B@qwen3.5-397b")
+    assert [b.label for b in bs] == ["sim:strong", "sim:weak", "openai:Qwen/Qwen3.5-397B"]
+    assert bs[0].vlm == "sim:strong" and bs[0].price_model == "gpt-4o" and bs[1].price_model is None
+    assert bs[2].vlm == "openai" and bs[2].model == "Qwen/Qwen3.5-397B" and "/" not in bs[2].slug
+    for bad in ("sim:huge", "openai", "claude:x", "sim,sim"):
+        with pytest.raises(ab.AblationError):
+            ab.parse_vlm_set(bad)
+    recs = [dict(eqa("ace", "q1", 5), vlm_tokens=[600_000, 20_000],
+                 vlm_sources={"k": {"sent": 3, "cache_hits": 1, "deduped": 0}}),
+            dict(eqa("ace", "q2", 3), vlm_tokens=[400_000, 30_000],
+                 vlm_sources={"k": {"sent": 2, "cache_hits": 0, "deduped": 2}})]
+    row = ab.vlm_row(bs[0], "simulated-strong", recs, "eqa", PriceTable())
+    assert row["metric"] == 75.0 and row["metric_name"] == "LLM-Match"
+    assert (row["tokens_in"], row["tokens_out"], row["requests"], row["sent"]) == (1_000_000, 50_000, 8, 5)
+    assert row["price_in_per_m"] == 5.0 and row["cost_usd"] == pytest.approx(5.0 + 0.75)
+    unpriced = ab.vlm_row(bs[1], "simulated-weak", recs, "eqa", PriceTable())
+    assert unpriced["cost_usd"] is None
+    md = ab.vlm_markdown([row, unpriced])
+    assert "$5.00 / $15.00" in md and "unpriced" in md and "5.7500" in md
+    assert len(list(csv.DictReader(io.StringIO(ab.vlm_csv([row, unpriced]))))) == 2
