@@ -29,6 +29,7 @@ from functools import partial
 import jax
 import jax.numpy as jnp
 
+from acejax.render.renderer import check_render_args
 from acejax.render.shading import shade
 from acejax.render.types import BoxScene, Obs
 
@@ -364,6 +365,7 @@ def render_boxes(scene: BoxScene, scene_idx: jax.Array, T_c2w: jax.Array, K: jax
     backend's default, :func:`default_view_chunk`; None: all).
     Returns Obs with rgb [B, V, H, W, 3], depth/instance [B, V, H, W], K, T_c2w.
     """
+    check_render_args(scene_idx, T_c2w, K, width, height)
     B, V = T_c2w.shape[:2]
     tile = default_tile(width, height) if tile is None else tile
     chunk = default_view_chunk() if view_chunk == 0 else view_chunk
@@ -388,6 +390,7 @@ def render_boxes_reference(scene: BoxScene, scene_idx: jax.Array, T_c2w: jax.Arr
                            K: jax.Array, width: int, height: int) -> Obs:
     """Brute-force reference of :func:`render_boxes`: every pixel tests every box (plain
     vectorised slab test and argmin). Same signature and output; for tests and benchmarks."""
+    check_render_args(scene_idx, T_c2w, K, width, height)
     B, V = T_c2w.shape[:2]
     view_scene, T, Kf = _flatten_views(scene_idx, T_c2w, K)
 

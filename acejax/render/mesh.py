@@ -22,6 +22,7 @@ import numpy as np
 import warp as wp
 
 from acejax.render.camera import pixel_rays
+from acejax.render.renderer import check_render_args
 from acejax.render.shading import shade
 from acejax.render.types import Obs, SceneError
 from acejax.world.types import BoxSet
@@ -174,6 +175,7 @@ def render_mesh(scene: MeshScene, scene_idx: jax.Array, T_c2w: jax.Array, K: jax
     scene: S packed meshes; scene_idx [B] int32; T_c2w [B, V, 4, 4]; K [3, 3] or [B, V, 3, 3].
     Returns Obs with rgb [B, V, H, W, 3], depth/instance [B, V, H, W], K, T_c2w.
     """
+    check_render_args(scene_idx, T_c2w, K, width, height)
     obs = _render_mesh(scene, scene_idx, T_c2w, K, width, height)
     if not isinstance(obs.depth, jax.core.Tracer):  # eager call: remember it until it is done
         with _LIVE_LOCK:

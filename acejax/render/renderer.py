@@ -25,6 +25,21 @@ class Renderer(Protocol):
         ...
 
 
+def check_render_args(scene_idx, T_c2w, K, width: int, height: int) -> None:
+    """Raise ValueError naming the argument when shapes do not follow the Renderer contract
+    (shapes are static, so this runs once per trace)."""
+    if jnp.ndim(T_c2w) != 4 or tuple(jnp.shape(T_c2w)[-2:]) != (4, 4):
+        raise ValueError(f"T_c2w: expected shape [B, V, 4, 4], got {jnp.shape(T_c2w)}")
+    B, V = jnp.shape(T_c2w)[:2]
+    if tuple(jnp.shape(scene_idx)) != (B,):
+        raise ValueError(f"scene_idx: expected shape ({B},) for T_c2w {jnp.shape(T_c2w)}, got "
+                         f"{jnp.shape(scene_idx)}")
+    if tuple(jnp.shape(K)) not in ((3, 3), (B, V, 3, 3)):
+        raise ValueError(f"K: expected shape (3, 3) or ({B}, {V}, 3, 3), got {jnp.shape(K)}")
+    if int(width) < 1 or int(height) < 1:
+        raise ValueError(f"width/height: must be >= 1, got {width}x{height}")
+
+
 def panorama_poses(poses_xy_yaw: jax.Array, cam: CameraConfig) -> jax.Array:
     """Camera-to-world poses [B, V, 4, 4] of the panoramic capture of ``cam.views`` views from
     agent poses [B, 3] (x, y, yaw) or [B, 2] (x, y; yaw 0), camera ``cam.height_m`` above the

@@ -44,3 +44,16 @@ def test_render_panorama_is_the_renderer_at_the_panorama_poses():
                         jnp.asarray(POSES[:2]), CAM)
     with pytest.raises(ValueError, match="poses_xy_yaw"):
         render_panorama(render_boxes, scene, jnp.zeros((2, 4)), CAM)
+
+
+def test_renderers_name_the_argument_with_a_bad_shape():
+    scene = pack_scenes([two_rooms()])
+    T = panorama_poses(jnp.asarray(POSES[:2]), CAM)
+    K = camera.camera_intrinsics(CAM)
+    idx = jnp.zeros(2, jnp.int32)
+    with pytest.raises(ValueError, match="T_c2w"):
+        render_boxes(scene, idx, T[:, 0], K, 24, 20)
+    with pytest.raises(ValueError, match="scene_idx"):
+        render_boxes(scene, jnp.zeros(3, jnp.int32), T, K, 24, 20)
+    with pytest.raises(ValueError, match="K"):
+        render_boxes(scene, idx, T, K[None], 24, 20)
