@@ -49,7 +49,7 @@ from acejax.perception.errors import RequestError
 from acejax.perception.images import PROMPT_SIZE, prompt_shape
 from acejax.perception.regions import CROP_PLUS_SCALE, crop_plus_bounds
 from acejax.render.box import render_boxes
-from acejax.render.camera import camera_pose, intrinsics
+from acejax.render.camera import camera_pose
 from acejax.render.types import pack_scenes
 from acejax.world.types import House
 

@@ -44,8 +44,9 @@ object_verify       confirm if the locked object is matched in a close-range vie
 visual_point        the largest match's pixel nearest its centroid, jittered (preset)
 point_verify        as visual_point over the close-range views (the best view)
 task_cue (r)        0.75-0.95 when the target is matched (higher when larger); 0.55 when its
-                    support/anchor is; else 0.5 x the room cue (E_q[P(target | room)] /
-                    max P) of the image's room belief; + noise
+                    support/anchor is; else 0.5 x the context cue from co-occurring objects
+                    and the visible floor of rooms where the target lives (room priors of
+                    ``vocab``); + noise
 hidden_space (h)    0.55 x open depth (share of pixels beyond 3.5 m or no hit, saturating at
                     25 %) + 0.45 x doorway evidence (open doors count fully, closed 0.6;
                     floor of another room visible); + noise
@@ -71,8 +72,10 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import re
 from collections import OrderedDict
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any, Mapping, Sequence
 
 import numpy as np
@@ -84,7 +87,7 @@ from acejax.perception.regions import GRID, image_point_cell
 from acejax.perception.render_keys import SceneRenderer, parse_key
 from acejax.perception.simulated_evidence import (Percept, PlaceReading, SceneTable,
                                                   VisibleInstances, perceive, perceive_place,
-                                                  point_jitter, room_cue, visible_instances)
+                                                  point_jitter, visible_instances)
 from acejax.perception.simulated_judge import grade, same_answer
 from acejax.perception.simulated_vision import (SimPreset, could_be_taken_for, preset,
                                                 recognition_probability, rng_for)
@@ -135,6 +138,33 @@ def _longest_name(text: str, names) -> str | None:
     return max(hits, key=len) if hits else None
 
 
+def _first_name(text: str, names) -> str | None:
+    """The vocabulary name that starts earliest in ``text`` (the longest among those)."""
+    t = f" {text} "
+    hits = [(t.find(f" {n} "), -len(n), n) for n in names if f" {n} " in t]
+    return min(hits)[2] if hits else None
+
+
+_DESC_TAIL = re.compile(r" (?:on|in) the | \(")
+
+
+def _parse_description(text: str) -> dict:
+    """What a goal description says: "the red cup on the counter in the kitchen (open)" ->
+    category "cup", color "red", support "counter", room "kitchen" (names the vocabulary
+    knows; the head noun phrase before "on the" / "in the" holds category and colour)."""
+    t = " ".join(text.lower().replace(",", " ").split())
+    head = _DESC_TAIL.split(t, maxsplit=1)[0]
+    out = {"category": _first_name(head, vocab.CATEGORY_NAMES),
+           "color": _first_name(head, vocab.COLORS)}
+    m = re.search(r" on the (.+?)(?= in the | \(|$)", t)
+    if m and m.group(1).strip() in vocab.CATEGORIES:
+        out["support"] = m.group(1).strip()
+    m = re.search(r" in the (.+?)(?= on the | \(|$)", t)
+    if m and m.group(1).strip() in vocab.ROOM_TYPES:
+        out["room"] = m.group(1).strip()
+    return {k: v for k, v in out.items() if v}
+
+
 def _str_or_none(v) -> str | None:
     return v if isinstance(v, str) and v.strip() else None
 
@@ -145,6 +175,28 @@ def _target_from_dict(d: Mapping[str, Any], **extra) -> Target:
                   support=_str_or_none(d.get("support")), above=_str_or_none(d.get("above")),
                   furniture=bool(d.get("furniture", False)),
                   entrance=bool(d.get("entrance", False)), **extra)
+
+
+@lru_cache(maxsize=None)
+def room_affinity(category: str, room: str) -> float:
+    """P(category | room) / max over rooms (vocab priors), in [0, 1]."""
+    c = vocab.CATEGORIES.get(category)
+    if c is None or not c.rooms:
+        return 0.0
+    return c.rooms.get(room, 0.0) / max(c.rooms.values())
+
+
+@lru_cache(maxsize=None)
+def cooccurrence(a: str, b: str) -> float:
+    """How strongly seeing ``b`` suggests ``a`` is near, in [0, 1]: the expected affinity of
+    ``a`` to the room ``b`` indicates, sum_room P(room | b) affinity(a, room) with P(room | b)
+    proportional to b's priors. Objects found everywhere (windows) say little; a stove says
+    "kitchen"."""
+    w = {r: room_affinity(b, r) for r in vocab.ROOM_TYPES}
+    total = sum(w.values())
+    if total <= 0:
+        return 0.0
+    return sum(v / total * room_affinity(a, r) for r, v in w.items())
 
 
 def _above(a: VisibleInstances, ra: int, rb: int) -> bool:
@@ -286,10 +338,10 @@ class SimulatedVLM(Backend):
         cat = _str_or_none(s.get("target_category") or s.get("category")
                            or (t if isinstance(t, str) else None))
         if task.kind == "description":
-            cat = cat or _longest_name(task.text, vocab.CATEGORY_NAMES)
-            color = _str_or_none(s.get("color"))
-            return Target(category=cat, color=color, room=_str_or_none(s.get("room")),
-                          support=_str_or_none(s.get("support")))
+            said = _parse_description(task.text)
+            pick = lambda k: _str_or_none(s.get(k)) or said.get(k)
+            return Target(category=cat or said.get("category"), color=pick("color"),
+                          room=pick("room"), support=pick("support"))
         return Target(category=cat or (task.text.strip().lower() or None))
 
     @staticmethod
@@ -433,25 +485,31 @@ class SimulatedVLM(Backend):
         return cell, [round(x, 4), round(y, 4)], (u, v)
 
     def cue_score(self, seen: Seen, t: Target) -> float:
-        """r before noise (Eq. 18): see the module docstring."""
+        """r before noise (Eq. 18): 0.75-0.95 when the target is matched (more when larger);
+        0.55 when its support/anchor is recognised; else 0.5 x the context cue: the strongest
+        of the co-occurring objects recognised (1 - prod(1 - co/2), co the room co-occurrence
+        of the target and each object), the visible floor of rooms where the target lives and
+        the room the question names."""
         m = self._matches(seen, t)
         if m:
             p = self.preset
             q = recognition_probability(m[0].area, p.a50_px, p.slope, p.p_max) / p.p_max
             return 0.75 + 0.2 * float(q)
-        if t.anchor is not None:
-            anchors = [o for o in seen.percepts if o.recognized and not o.structure
-                       and o.label == t.anchor]
-            if anchors:
-                return 0.55
-        q = seen.place.q
+        objs = [o for o in seen.percepts if o.recognized and not o.structure and o.label]
+        if t.anchor is not None and any(o.label == t.anchor for o in objs):
+            return 0.55
+        want = [c for c in (t.category, t.anchor) if c is not None]
         cues = [0.0]
-        if t.category is not None:
-            cues.append(room_cue(q, t.category))
-        if t.room is not None and q:
-            cues.append(q.get(t.room, 0.0))
-        if t.anchor is not None:
-            cues.append(0.8 * room_cue(q, t.anchor))
+        floor = {r: min(1.0, share / 0.3) for r, share in seen.place.floor_rooms.items()}
+        for c in want:
+            miss = 1.0
+            for o in objs:
+                if o.label != c:
+                    miss *= 1.0 - 0.5 * cooccurrence(c, o.label)
+            cues.append(1.0 - miss)
+            cues.append(max((f * room_affinity(c, r) for r, f in floor.items()), default=0.0))
+        if t.room is not None:
+            cues.append(max(floor.get(t.room, 0.0), seen.place.q.get(t.room, 0.0)))
         return 0.5 * max(cues)
 
     def hidden_score(self, seen: Seen) -> float:

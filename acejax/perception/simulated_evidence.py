@@ -302,16 +302,6 @@ def perceive_place(vis: VisibleInstances, percepts: list[Percept], table: SceneT
     return PlaceReading(place, {t: float(v) for t, v in zip(names, q)}, floor_rooms, opening)
 
 
-def room_cue(q: dict, category: str) -> float:
-    """How strongly a belief q over room types suggests ``category`` is nearby, in [0, 1]:
-    E_q[P(category | room)] / max_room P(category | room); 0 for categories with no prior."""
-    priors = {t: _room_prior(category, t) for t in ROOM_TYPES}
-    top = max(priors.values()) if priors else 0.0
-    if top <= 0 or not q:
-        return 0.0
-    return float(sum(q.get(t, 0.0) * v for t, v in priors.items()) / top)
-
-
 def point_jitter(vis: VisibleInstances, row: int, p: SimPreset, seed: int, salt: str):
     """Pixel offset (dx, dy) of a pointed location: Gaussian, σ = jitter · object radius."""
     radius = math.sqrt(float(vis.count[row]) / math.pi)

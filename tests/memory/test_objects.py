@@ -7,7 +7,12 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from acejax.memory.objects import FusionParams, ObjectMemory, detection_points, fuse, update
+from acejax.memory import objects as O
+from acejax.memory.objects import FusionParams, ObjectMemory
+
+fuse = jax.jit(O.fuse, static_argnames="params")
+update = jax.jit(O.update, static_argnames="params")
+detection_points = jax.jit(O.detection_points, static_argnames="params")
 from acejax.perception.detector import (DetectorParams, detect_views, detector_scene,
                                         label_index, view_ids)
 from acejax.render.box import render_boxes
@@ -48,7 +53,7 @@ def test_repeated_views_of_one_object_fuse_into_one_instance(sofa_views):
     house, sofa, (lo, hi), obs, det, K = sofa_views
     seen_in = int(np.sum(np.any(np.asarray(det.instance) == sofa.id, axis=1)))
     assert seen_in == 4
-    mem, assigned = jax.jit(update)(ObjectMemory.empty(64), det, obs.depth, K, obs.T_c2w, 0)
+    mem, assigned = update(ObjectMemory.empty(64), det, obs.depth, K, obs.T_c2w, 0)
     sofa_label = label_index("sofa")
     rows = np.flatnonzero(np.asarray(mem.valid) & (np.asarray(mem.label) == sofa_label))
     assert len(rows) == 1
@@ -61,7 +66,7 @@ def test_repeated_views_of_one_object_fuse_into_one_instance(sofa_views):
     assert np.all(z >= lo - 0.05) and np.all(z <= hi + 0.05), (z, lo, hi)
     # the same views one step at a time give the same memory
     m2 = ObjectMemory.empty(64)
-    step = jax.jit(update)
+    step = update
     for v in range(4):
         sl = jax.tree_util.tree_map(lambda a: a[v:v + 1], det)
         m2, _ = step(m2, sl, obs.depth[v:v + 1], K, obs.T_c2w[v:v + 1], v)
@@ -113,7 +118,7 @@ def test_detection_points_match_numpy_eq13():
 def _fuse(mem, dets, step=0, params=FusionParams()):
     lab, conf, pos, ext = zip(*dets)
     return fuse(mem, jnp.array(lab), jnp.array(conf), jnp.array(pos, jnp.float32),
-                jnp.array(ext, jnp.float32), jnp.ones(len(dets), bool), step, params)
+                jnp.array(ext, jnp.float32), jnp.ones(len(dets), bool), step, params=params)
 
 
 def test_association_by_label_and_distance():
@@ -154,7 +159,8 @@ def test_vmapped_over_slots_equals_one_by_one():
     arrays = [tuple(jnp.array(x) for x in zip(*d)) for d in dets]
     batched = ObjectMemory.empty(8, batch=2)
     stack = lambda i: jnp.stack([arrays[0][i], arrays[1][i]])
-    mem_b, a_b = jax.vmap(lambda m, l, c, p, e: fuse(m, l, c, p, e, jnp.ones(3, bool), 0))(
+    mem_b, a_b = jax.jit(jax.vmap(lambda m, l, c, p, e: O.fuse(m, l, c, p, e, jnp.ones(3, bool),
+                                                                0)))(
         batched, stack(0), stack(1), stack(2).astype(jnp.float32), stack(3).astype(jnp.float32))
     for s in range(2):
         mem_s, a_s = _fuse(ObjectMemory.empty(8), dets[s])

@@ -5,7 +5,12 @@ import jax.numpy as jnp
 import numpy as np
 
 from acejax.memory.objects import ObjectMemory
-from acejax.memory.snapshots import SnapshotMemory, greedy_cover, update, view_objects
+from acejax.memory import snapshots as S
+from acejax.memory.snapshots import SnapshotMemory
+
+greedy_cover = jax.jit(S.greedy_cover, static_argnames="capacity")
+update = jax.jit(S.update)
+view_objects = jax.jit(S.view_objects, static_argnames="n_objects")
 
 
 def sets(rows, L):
@@ -41,7 +46,7 @@ def test_weights_break_ties_and_capacity_limits():
 def test_view_objects_keeps_the_largest_share():
     assigned = jnp.array([[2, 2, -1], [0, -1, -1]])
     area = jnp.array([[0.1, 0.3, 0.9], [0.05, 0.0, 0.0]])
-    sees, weight = view_objects(assigned, area, 4)
+    sees, weight = view_objects(assigned, area, n_objects=4)
     assert np.asarray(sees).tolist() == [[False, False, True, False], [True, False, False, False]]
     np.testing.assert_allclose(np.asarray(weight), [[0, 0, 0.3, 0], [0.05, 0, 0, 0]])
 
@@ -98,7 +103,7 @@ def test_vmapped_update():
     assigned = jnp.array([[[0, 1], [2, -1]], [[3, -1], [3, 4]]])
     area = jnp.full((2, 2, 2), 0.2)
     T = jnp.broadcast_to(jnp.eye(4), (2, 2, 4, 4))
-    out = jax.vmap(update, in_axes=(0, 0, 0, 0, 0, 0, 0, None))(
+    out = jax.jit(jax.vmap(S.update, in_axes=(0, 0, 0, 0, 0, 0, 0, None)))(
         snap, obj, assigned, area, jnp.zeros((2, 2, 2)), jnp.zeros((2, 2)), T, 0)
     for s in range(2):
         one = update(jax.tree_util.tree_map(lambda a: a[s], snap),

@@ -39,9 +39,21 @@ def centre(iid: int) -> np.ndarray:
     return (b.lo[ids].min(0) + b.hi[ids].max(0)) / 2.0
 
 
+@lru_cache(maxsize=None)
+def _view_cells(iid: int) -> np.ndarray:
+    return object_view_points(house(), iid, nav())
+
+
+def seeable(objs) -> list:
+    """The objects among ``objs`` that have a view point."""
+    return [o for o in objs if len(_view_cells(o.id))]
+
+
 def look_at(iid: int, k: int = 0, size: int = SOURCE) -> RenderKey:
     """A view from the k-th view point of ``iid`` (spread over its list) facing it."""
-    cells = object_view_points(house(), iid, nav())
+    cells = _view_cells(iid)
+    if len(cells) == 0:
+        raise ValueError(f"instance {iid} has no view point")
     c = cells[(k * 7919) % len(cells)]
     xy = nav().spec.to_world(c)
     ctr = centre(iid)

@@ -7,12 +7,11 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from acejax.perception.detector import (LABELS, DetectorError, DetectorParams, DetectorScene,
-                                        detect, detect_views, detector_scene, label_index,
-                                        view_ids)
+from acejax.perception.detector import (LABELS, DetectorError, DetectorParams, detect,
+                                        detect_views, detector_scene, label_index, view_ids)
 from acejax.perception.simulated_vision import CONFUSABLE, HARD_TO_DETECT
 from acejax.render.box import render_boxes
-from acejax.render.camera import camera_pose, intrinsics
+from acejax.render.camera import intrinsics
 from acejax.render.types import pack_scenes
 
 from . import sim_helpers as H
@@ -85,7 +84,7 @@ def test_label_confusion_shrinks_with_size():
 def test_boxes_masks_order_and_overflow():
     table, inst = synthetic(["bed"] * 4)
     p = DetectorParams(p_max=1.0, a50_frac=1e-6, max_detections=3)
-    d = detect(table, inst, jnp.uint32(5), p)
+    d = jax.jit(detect, static_argnames="params")(table, inst, jnp.uint32(5), params=p)
     assert np.asarray(d.valid).tolist() == [True, True, True]
     assert np.asarray(d.instance).tolist() == [3, 2, 1]  # largest first
     assert int(d.overflow) == 1  # the 4th detection did not fit
@@ -105,19 +104,19 @@ def test_structure_never_detected_and_determinism():
     assert ds.capacity >= len(house.instances)
     structure = [o.id for o in house.instances if not o.is_object]
     assert np.all(np.asarray(ds.label)[0, structure] == -1)
-    keys = H.tour(8, size=64)
+    keys = H.tour(4, size=96)
     T = jnp.asarray(np.stack([k.T_c2w() for k in keys]))[None]
-    obs = render_boxes(scene, jnp.zeros(1, jnp.int32), T, intrinsics(64, 64, 120.0), 64, 64)
-    vid = view_ids(jnp.zeros((1, 8), jnp.int32), obs.T_c2w)
-    p = DetectorParams(p_max=1.0, a50_frac=1e-6)
+    obs = render_boxes(scene, jnp.zeros(1, jnp.int32), T, intrinsics(96, 96, 120.0), 96, 96)
+    vid = view_ids(jnp.zeros((1, 4), jnp.int32), obs.T_c2w)
+    p = DetectorParams(p_max=1.0, a50_frac=1e-6, confusion_max=0.0)  # as in tests/memory
     d = detect_views(ds, jnp.zeros(1, jnp.int32), obs.instance, vid, p)
-    assert d.valid.shape == (1, 8, p.max_detections) and d.mask.shape == (1, 8, 64, 64)
+    assert d.valid.shape == (1, 4, p.max_detections) and d.mask.shape == (1, 4, 96, 96)
     inst = np.asarray(d.instance)[np.asarray(d.valid)]
     assert len(inst) > 0 and not set(inst.tolist()) & set(structure)
     # every visible object is found when nothing can be missed (hard categories aside: their
     # ceiling stays below 1)
     hard = {o.id for o in house.instances if o.category in HARD_TO_DETECT}
-    for v in range(8):
+    for v in range(4):
         seen = set(np.unique(np.asarray(obs.instance[0, v]))) - {-1} - set(structure)
         got = set(np.asarray(d.instance[0, v])[np.asarray(d.valid[0, v])].tolist())
         assert got <= seen and (seen - got <= hard or int(d.overflow[0, v]) > 0)
@@ -125,11 +124,11 @@ def test_structure_never_detected_and_determinism():
     d2 = detect_views(ds, jnp.zeros(1, jnp.int32), obs.instance, vid, p)
     for a, b in zip(jax.tree_util.tree_leaves(d), jax.tree_util.tree_leaves(d2)):
         np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
-    np.testing.assert_array_equal(np.asarray(view_ids(jnp.zeros((1, 8), jnp.int32), T)),
+    np.testing.assert_array_equal(np.asarray(view_ids(jnp.zeros((1, 4), jnp.int32), T)),
                                   np.asarray(vid))
-    assert len(set(np.asarray(vid).ravel().tolist())) == 8
+    assert len(set(np.asarray(vid).ravel().tolist())) == 4
     moved = T.at[..., 0, 3].add(0.01)
-    assert np.all(np.asarray(view_ids(jnp.zeros((1, 8), jnp.int32), moved)) != np.asarray(vid))
+    assert np.all(np.asarray(view_ids(jnp.zeros((1, 4), jnp.int32), moved)) != np.asarray(vid))
 
 
 def test_seed_changes_draws_and_params_are_checked():

@@ -9,7 +9,7 @@ from acejax.perception import kinds as K
 from acejax.perception.images import ImageRef
 from acejax.perception.prompting import PromptLibrary
 from acejax.perception.regions import cell_point_to_image
-from acejax.perception.simulated import SimulatedVLM
+from acejax.perception.simulated import SimulatedVLM, Target, cooccurrence, room_affinity
 from acejax.perception.simulated_vision import (CONFUSABLE, PRESETS, SimPreset,
                                                 could_be_taken_for, recognition_probability)
 from acejax.world import vocab
@@ -192,3 +192,84 @@ def test_opaque_pixels_show_nothing():
 def test_confusion_table_is_consistent():
     for cat, alts in CONFUSABLE.items():
         assert cat in vocab.CATEGORIES and all(a in vocab.CATEGORIES for a in alts)
+
+
+def test_task_cue_rises_with_target_and_cooccurring_objects():
+    """r (Eq. 18): the target in view > objects that share its room > unrelated views, over
+    several goals (each view is a look at one object of the house)."""
+    sim = SimulatedVLM(H.renderer(), "strong", seed=0)
+    house = H.house()
+    room_of = {r.id: r.type for r in house.rooms}
+    vals = {"target": [], "context": [], "unrelated": []}
+    for goal in ("toilet", "bed", "sofa", "desk", "refrigerator", "dining table"):
+        goal_ids = [o.id for o in H.objects_of(goal)]
+        groups = {"target": [], "context": [], "unrelated": []}
+        for o in H.seeable(house.objects):
+            co = cooccurrence(goal, o.category)
+            if o.id in goal_ids:
+                groups["target"] += [H.look_at(o.id, k) for k in range(2)]
+            elif co >= 0.5:
+                groups["context"].append(H.look_at(o.id))
+            elif co == 0.0 and room_affinity(goal, room_of[o.room_id]) == 0.0:
+                groups["unrelated"].append(H.look_at(o.id))
+        for g, ks in groups.items():
+            ks = ks[:3]
+            for k, seen in zip(ks, sim.see_many([img(k) for k in ks])):
+                inst = H.renderer().render([k])[0].instance
+                if g != "target" and np.isin(inst, goal_ids).any():
+                    continue  # the goal is in the picture after all
+                vals[g].append(sim.cue_score(seen, Target(category=goal)))
+    assert all(len(v) >= 4 for v in vals.values()), {g: len(v) for g, v in vals.items()}
+    mean = {g: float(np.mean(v)) for g, v in vals.items()}
+    assert mean["target"] > 0.7 > mean["context"] > mean["unrelated"] + 0.1, mean
+    assert mean["unrelated"] < 0.1
+
+
+def test_hidden_space_rises_with_open_depth_and_doorways(views):
+    """h (Eq. 19) from the image: views with far depth or doorways score above closed-in
+    ones (statistics taken from the rendered buffers, independently of the simulator)."""
+    sim = SimulatedVLM(H.renderer(), "strong", seed=0)
+    house = H.house()
+    doors = {o.id for o in house.instances if o.category == "door"}
+    floor_room = {o.id: o.room_id for o in house.instances if o.category == "floor"}
+    open_, closed = [], []
+    for k, seen in zip(views, sim.see_many([img(k) for k in views])):
+        v = H.renderer().render([k])[0]
+        far = np.mean((v.depth <= 0) | (v.depth > 3.5))
+        door_px = np.isin(v.instance, list(doors)).mean()
+        rooms = {floor_room[i] for i in np.unique(v.instance) if i in floor_room
+                 and np.mean(v.instance == i) > 0.01}
+        h = sim.hidden_score(seen)
+        if far > 0.05 or door_px > 0.03 or len(rooms) > 1:
+            open_.append(h)
+        elif far < 0.01 and door_px == 0 and len(rooms) <= 1:
+            closed.append(h)
+    assert len(open_) >= 3 and len(closed) >= 3, (len(open_), len(closed))
+    assert np.mean(open_) > np.mean(closed) + 0.2, (open_, closed)
+    assert np.mean(closed) < 0.15
+
+
+def test_place_type_from_visible_floor(views):
+    house = H.house()
+    room_type = {r.id: r.type for r in house.rooms}
+    floor_room = {o.id: room_type[o.room_id] for o in house.instances if o.category == "floor"}
+    acc = {}
+    for name in ("strong", "weak"):
+        sim = SimulatedVLM(H.renderer(), name, seed=0)
+        right = total = 0
+        for k, seen in zip(views, sim.see_many([img(k) for k in views])):
+            inst = H.renderer().render([k])[0].instance
+            px = {}
+            for i, n in zip(*np.unique(inst, return_counts=True)):
+                if int(i) in floor_room:
+                    px[floor_room[int(i)]] = px.get(floor_room[int(i)], 0) + n
+            if not px or sum(px.values()) < 0.1 * inst.size:
+                continue
+            top = max(px, key=px.get)
+            if px[top] < 0.8 * sum(px.values()):
+                continue  # a view across two rooms: either answer is defensible
+            total += 1
+            right += seen.place.place == top
+        acc[name] = right / max(total, 1)
+        assert total >= 8
+    assert acc["strong"] >= 0.7 and acc["strong"] >= acc["weak"], acc

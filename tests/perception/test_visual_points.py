@@ -58,17 +58,17 @@ def test_back_projection_lands_on_the_object_surface(category):
     house = H.house()
     obj = H.objects_of(category)[0]
     W = 96
-    keys = [H.look_at(obj.id, k, size=W) for k in range(3)]
+    keys = [H.look_at(obj.id, k, size=W) for k in range(4)]  # 4 views: one shared program
     T = jnp.asarray(np.stack([k.T_c2w() for k in keys]))
     K = intrinsics(W, W, 120.0)
     obs = render_boxes(pack_scenes([house.boxes]), jnp.zeros(1, jnp.int32), T[None], K, W, W)
     inst, depth = np.asarray(obs.instance[0]), obs.depth[0]
     rng = np.random.default_rng(1)
     cells, points, views, pix = [], [], [], []
-    for v in range(3):
+    for v in range(4):
         ys, xs = np.nonzero(inst[v] == obj.id)
         assert len(xs) > 0
-        for i in rng.choice(len(xs), 10):
+        for i in rng.choice(len(xs), 8):
             u, vv = xs[i] / (W - 1), ys[i] / (W - 1)  # the VLM's normalised point
             row, col = min(int(vv * 3), 2), min(int(u * 3), 2)
             cells.append(row * 3 + col)
