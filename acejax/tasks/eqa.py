@@ -218,10 +218,22 @@ def _candidates(f: _HouseFacts, category: str) -> list[dict]:
             add(text=f"What is the {col} piece of furniture in {_phrase_room(room)}?",
                 target=_target(color=col, room=room, furniture=True), ask="category",
                 answer=cat, evidence=[o.id])
-        if kind == "knowledge" and cat in ELECTRIC and uniq_cat_room:
-            add(text=f"Is the {cat} in {_phrase_room(room)} an electrical appliance?",
-                target=_target(category=cat, room=room), ask="electric",
-                answer="yes" if ELECTRIC[cat] else "no", evidence=[o.id])
+        if kind == "knowledge" and cat in ELECTRIC:
+            # The object is named by what it looks like, not by its category: the answer
+            # needs both recognising it and knowing what it is.
+            elec = "yes" if ELECTRIC[cat] else "no"
+            if uniq_col_sup:
+                add(text=f"Is the {col} object on the {sup} in {_phrase_room(room)} an "
+                         "electrical appliance?",
+                    target=_target(color=col, support=sup, room=room), ask="electric",
+                    answer=elec, evidence=[o.id], anchors=[o.support_id])
+            elif cat in _LARGE and col and f.count(
+                    lambda x: x.category in _LARGE and x.color_name == col
+                    and f.room[x.id] == room) == 1:
+                add(text=f"Is the {col} piece of furniture in {_phrase_room(room)} an "
+                         "electrical appliance?",
+                    target=_target(color=col, room=room, furniture=True), ask="electric",
+                    answer=elec, evidence=[o.id])
         if kind == "state" and o.state and uniq_cat_room and cat != "door":
             states = vocab.CATEGORIES[cat].states
             for s in states:
