@@ -206,8 +206,10 @@ def table_markdown(t: dict) -> str:
     head = ["Method", "DP", "AHS", "VFR", "HLP", "n"]
     for m in ms:
         head += [f"{LABELS[m]} ↑ [95% CI]", "Δ [95% CI]"]
-    lines = [f"**Table {t['table']}** ({t['task']}): {t['title']}. Δ: progressive rows against "
-             "the previous row, leave-one-out rows against full ACE, percentage points.", "",
+    how = ("ACE w. bbox against ACE" if t["table"] == 6 else
+           "progressive rows against the previous row, leave-one-out rows against full ACE")
+    lines = [f"**Table {t['table']}** ({t['task']}): {t['title']}. Δ: {how}, percentage points; "
+             "CIs: 95% bootstrap over units (Δ: paired over shared units).", "",
              "| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
     section = None
     for r in t["rows"]:
@@ -253,15 +255,24 @@ class Backend:
     vlm: str  # as ``acejax run --vlm``: "sim:weak", "openai"
     model: str | None
     price_model: str | None
+    base_url: str | None = None  # OpenAI-compatible server of this backend (default: --base-url)
 
     @property
     def slug(self) -> str:
         return "".join(c if c.isalnum() or c in "-." else "-" for c in self.label).strip("-")
 
 
-def parse_vlm_set(text: str) -> list[Backend]:
+def parse_vlm_set(spec) -> list[Backend]:
+    """Backends from a comma-separated string, a list of entry strings, or (experiment files)
+    a list of tables {vlm = "sim:weak" | "openai", model, price_model, base_url, label}."""
+    if isinstance(spec, str):
+        spec = spec.split(",")
     out = []
-    for entry in (e.strip() for e in text.split(",")):
+    for entry in spec:
+        if isinstance(entry, dict):
+            out.append(_backend_table(entry))
+            continue
+        entry = str(entry).strip()
         if not entry:
             continue
         label, _, price = entry.partition("@")
@@ -280,8 +291,26 @@ def parse_vlm_set(text: str) -> list[Backend]:
                                 "openai:MODEL[@model]")
     labels = [b.label for b in out]
     if not out or len(set(labels)) != len(labels):
-        raise AblationError(f"--vlm-set {text!r}: needs distinct entries")
+        raise AblationError(f"--vlm-set {spec!r}: needs distinct entries")
     return out
+
+
+def _backend_table(t: dict) -> Backend:
+    unknown = sorted(set(t) - {"vlm", "model", "price_model", "base_url", "label"})
+    if unknown:
+        raise AblationError(f"vlm_set entry {t!r}: unknown key {unknown[0]!r}")
+    vlm = str(t.get("vlm", ""))
+    model = t.get("model")
+    if vlm == "openai":
+        if not model:
+            raise AblationError(f"vlm_set entry {t!r}: openai needs a model")
+        label = t.get("label") or f"openai:{model}"
+    else:
+        (b,) = parse_vlm_set(vlm)
+        if model:
+            raise AblationError(f"vlm_set entry {t!r}: a simulated VLM takes no model")
+        label = t.get("label") or b.label
+    return Backend(str(label), vlm, model, t.get("price_model"), t.get("base_url"))
 
 
 def vlm_row(backend: Backend, model_name: str, records: list[dict], task: str, prices,

@@ -44,19 +44,22 @@ def _write(path: Path, text: str) -> None:
     write_text(path, text)
 
 
-def _run(s, suite, methods, out: Path, vlm: str, model, price_model=None) -> list[dict]:
+def _run(s, suite, methods, out: Path, vlm: str, model, price_model=None,
+         base_url=None) -> list[dict]:
     from acejax.run import sweep as sw
     from acejax.run.commands import build_queue, jobs_for
     if not s["resume"] and (out / "episodes.jsonl").exists():
         raise SystemExit(f"acejax ablate: {out}/episodes.jsonl exists; pass --resume or another --out")
     sim, settings = sim_config(s), run_settings(s)
     out.mkdir(parents=True, exist_ok=True)
-    sw.check_manifest(out, manifest_of({**s, "vlm": vlm, "model": model}, command="ablate",
+    base_url = base_url or s["base_url"]
+    sw.check_manifest(out, manifest_of({**s, "vlm": vlm, "model": model, "base_url": base_url},
+                                       command="ablate",
                                        methods=methods, price_model=price_model,
                                        budget_eqa=settings.budget_eqa,
                                        budget_goal=settings.budget_goal), s["resume"])
     configs, jobs = jobs_for(suite, methods, s["episodes"])
-    queue = build_queue(vlm, suite.bank, model, s["base_url"], s["vlm_seed"],
+    queue = build_queue(vlm, suite.bank, model, base_url, s["vlm_seed"],
                         s["cache"] if s["cache"] and not s["vlm_set"] else out / "vlm-cache.sqlite")
     if price_model:
         queue.price_model = price_model
@@ -76,7 +79,7 @@ def main(args) -> int:
         s = resolve(args, "ablate", ABLATE_DEFAULTS)
         if s["suite"] not in SUITES:
             raise ExperimentError(f"unknown suite {s['suite']!r}; known: {', '.join(SUITES)}")
-        backends = ab.parse_vlm_set(",".join(_split(s["vlm_set"]))) if s["vlm_set"] else None
+        backends = ab.parse_vlm_set(s["vlm_set"]) if s["vlm_set"] else None
         vlm_methods = _split(s["methods"]) or ["ace"]
         for m in vlm_methods:
             method(m)
@@ -133,7 +136,8 @@ def _vlm_table(s, suite, backends, methods, tasks, out: Path, t0: float) -> int:
     rows = []
     for b in backends:
         sys.stderr.write(f"acejax ablate: VLM {b.label} ({', '.join(methods)})\n")
-        records = _run(s, suite, methods, out / "vlm" / b.slug, b.vlm, b.model, b.price_model)
+        records = _run(s, suite, methods, out / "vlm" / b.slug, b.vlm, b.model, b.price_model,
+                       b.base_url)
         model = b.model or f"simulated-{b.vlm.partition(':')[2] or 'strong'}"
         for task in sorted(tasks):
             for m in methods:

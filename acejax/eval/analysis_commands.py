@@ -101,7 +101,7 @@ def run_analysis(args) -> dict:
     if args.against is None:
         groups = ga
         bud = {k: budgets(man_a, args.budget) for k in groups}
-        pairs = {name: (a, b) for name, (a, b) in an.PAPER_PAIRS.items()
+        pairs = {name: [a, b] for name, (a, b) in an.PAPER_PAIRS.items()
                  if a in groups and b in groups}
     else:
         recs_b, man_b = load_run(args.against)
@@ -113,7 +113,7 @@ def run_analysis(args) -> dict:
             la, lb = f"A:{ca}", f"B:{cb}"
         groups = {la: ga[ca], lb: gb[cb]}
         bud = {la: budgets(man_a, args.budget), lb: budgets(man_b, args.budget)}
-        pairs = {name: (la, lb) for name in an.PAPER_PAIRS}
+        pairs = {name: [la, lb] for name in an.PAPER_PAIRS}
     per = {g: an.analyze_group(r, params, bud[g]) for g, r in groups.items()}
     comps = {}
     if "hlp" in pairs:

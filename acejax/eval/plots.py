@@ -55,8 +55,12 @@ def sweep_plot(rows: list[dict], axes: list[str], metrics: list[tuple[str, str]]
                 [cats.index(str(x)) for x in xs], float)
             y = np.array([r[m] for r in rows], float)
             ci = np.array([r.get(m + "_ci", [r[m], r[m]]) for r in rows], float)
-            spread = (np.ptp(xv) if len(xv) > 1 else 1.0) or 1.0
-            jitter = (np.arange(len(xv)) % 5 - 2) * 0.01 * spread
+            # configurations sharing an x value are spread symmetrically around it
+            scale = (np.ptp(xv) if np.ptp(xv) > 0 else max(abs(float(xv[0])), 1.0)) * 0.012
+            jitter = np.zeros_like(xv)
+            for u in np.unique(xv):
+                idx = np.flatnonzero(xv == u)
+                jitter[idx] = (np.arange(idx.size) - (idx.size - 1) / 2) * scale
             ax.errorbar(xv + jitter, y, yerr=[y - ci[:, 0], ci[:, 1] - y], fmt="o", ms=3,
                         color=COLORS[0], ecolor="#9bbfdc", elinewidth=1, capsize=2)
             ux = np.unique(xv)
@@ -70,6 +74,7 @@ def sweep_plot(rows: list[dict], axes: list[str], metrics: list[tuple[str, str]]
             ax.grid(alpha=0.3)
     if title:
         fig.suptitle(title)
+    fig.tight_layout()
     return _save(fig, path)
 
 

@@ -30,8 +30,6 @@ checkpoint's host state, so a resumed run attributes every request exactly once.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from acejax.run.agent import APPROACH_POINT, DONE, SlotAgent, StepPlan
@@ -228,7 +226,3 @@ def record_sources(record: dict) -> dict[str, int] | None:
     out = {s: int(sum(v.get(s, 0) for v in src.values())) for s in SOURCES}
     out["requests"] = out["sent"] + out["cache_hits"] + out["deduped"]
     return out
-
-
-def is_finite(x) -> bool:
-    return x is not None and isinstance(x, (int, float)) and math.isfinite(x)

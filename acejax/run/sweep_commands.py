@@ -139,10 +139,11 @@ def main(args) -> int:
     sw.write_json(out / "cost.json", cost)
     write_text(out / "sweep.md", sw.sweep_markdown(rows, names) + "\n" + _cost_md(cost))
     write_text(out / "sweep.csv", _csv(rows, names))
+    swept = [a.name for a in axes if a.is_range or len(a.values) > 1] or names
     for task in sorted({r["task"] for r in rows}):
         trows = [r for r in rows if r["task"] == task]
         metrics = [(m, LABELS[m] + " (%)") for m in TASK_METRICS[task]] + [("mean_steps", "steps")]
-        sweep_plot(trows, names, metrics, out / "plots" / f"sweep_{task}.png",
+        sweep_plot(trows, swept, metrics, out / "plots" / f"sweep_{task}.png",
                    title=f"{s['suite']} {task}: {len(trows)} configurations")
     sys.stdout.write(sw.sweep_markdown(rows, names) + "\n" + _cost_md(cost))
     sys.stdout.write(f"\n{len(records)} episodes in {time.time() - t0:.0f} s; results in {out}\n")

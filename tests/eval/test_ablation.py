@@ -117,3 +117,16 @@ def test_vlm_set_parsing_and_table7_row_cost():
     md = ab.vlm_markdown([row, unpriced])
     assert "$5.00 / $15.00" in md and "unpriced" in md and "5.7500" in md
     assert len(list(csv.DictReader(io.StringIO(ab.vlm_csv([row, unpriced]))))) == 2
+
+
+def test_vlm_set_tables_from_experiment_files():
+    bs = ab.parse_vlm_set([{"vlm": "openai", "model": "Qwen/Qwen3-VL-32B-Instruct",
+                            "base_url": "http://localhost:8000/v1", "price_model": "qwen3-vl-32b"},
+                           {"vlm": "sim:medium", "price_model": "qwen3.5-397b"}, "sim:weak"])
+    assert bs[0].label == "openai:Qwen/Qwen3-VL-32B-Instruct"
+    assert bs[0].base_url == "http://localhost:8000/v1" and bs[0].price_model == "qwen3-vl-32b"
+    assert (bs[1].vlm, bs[1].price_model, bs[2].label) == ("sim:medium", "qwen3.5-397b", "sim:weak")
+    with pytest.raises(ab.AblationError, match="unknown key 'url'"):
+        ab.parse_vlm_set([{"vlm": "openai", "model": "m", "url": "x"}])
+    with pytest.raises(ab.AblationError, match="needs a model"):
+        ab.parse_vlm_set([{"vlm": "openai"}])

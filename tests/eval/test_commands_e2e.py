@@ -1,0 +1,200 @@
+"""`acejax sweep`, `acejax ablate` and `acejax analyze` end to end on demo-eqa (tiny budgets,
+64² renders, B = 4; every run shares one compiled program, so the module compiles once)."""
+
+import argparse
+import csv
+import json
+
+import pytest
+
+from acejax.eval import ablation_commands, analysis_commands
+from acejax.run import sweep_commands
+from acejax.run.records import read_records
+
+COMMON = ["--suite", "demo-eqa", "--batch", "4", "--resolution", "64", "--no-progress",
+          "--checkpoint-every", "2"]
+
+
+def _args(module, argv):
+    p = argparse.ArgumentParser()
+    module.add_arguments(p)
+    return p.parse_args(argv)
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    root = tmp_path_factory.mktemp("cmds")
+    sweep = COMMON + ["--grid", "alpha=1.0,2.2", "--grid", "gamma=2", "--episodes", "2",
+                      "--budget", "3", "--isolated", "--out", str(root / "sweep")]
+    assert sweep_commands.main(_args(sweep_commands, sweep)) == 0
+    ablate = COMMON + ["--table", "4", "--rows", "ace,no-dp,no-ahs,no-vfr,no-hlp", "--episodes",
+                       "2", "--budget", "3", "--out", str(root / "ablate")]
+    assert ablation_commands.main(_args(ablation_commands, ablate)) == 0
+    vlm = COMMON + ["--vlm-set", "sim:strong@gpt-4o,sim:weak", "--episodes", "1", "--budget", "2",
+                    "--out", str(root / "vlm")]
+    assert ablation_commands.main(_args(ablation_commands, vlm)) == 0
+    return root, sweep
+
+
+def _kinds(rec):
+    return {k: sum(v.values()) for k, v in rec["vlm_sources"].items()}
+
+
+def test_sweep_rows_costs_and_plots(runs):
+    root, _ = runs
+    out = root / "sweep"
+    doc = json.loads((out / "sweep.json").read_text())
+    rows = doc["rows"]
+    assert [r["config"] for r in rows] == ["alpha=1,gamma=2", "alpha=2.2,gamma=2"]
+    for r in rows:
+        assert r["episodes"] == 2 and r["params"]["gamma"] == 2.0
+        lo, hi = r["llm_match_ci"]
+        assert lo <= r["llm_match"] <= hi
+        assert r["vlm_requests"] == r["vlm_sent"] + r["vlm_saved"] > 0
+    records = read_records(out / "episodes.jsonl")
+    assert len(records) == 4
+    # per-episode attribution accounts for every request the queue answered, exactly once
+    counters = json.loads((out / "vlm_counters.json").read_text())["kinds"][-1]
+    assert sum(r["vlm_sent"] for r in rows) == counters["sent"]
+    assert sum(r["vlm_requests"] for r in rows) == counters["requests"]
+    for rec in records:
+        assert _kinds(rec) == {k: v for k, v in rec["vlm"].items() if k != "fallbacks"}
+    # the configurations share requests: together they pay less than twice the isolated run
+    cost = json.loads((out / "cost.json").read_text())
+    iso = read_records(out / "isolated" / "episodes.jsonl")
+    assert cost["isolated"]["sent"] == sum(sum(v["sent"] for v in r["vlm_sources"].values())
+                                           for r in iso) > 0
+    assert cost["sweep"]["sent"] < 2 * cost["isolated"]["sent"]
+    assert cost["paid_ratio_vs_isolated"] == pytest.approx(
+        cost["sweep"]["sent"] / 2 / cost["isolated"]["sent"])
+    png = out / "plots" / "sweep_eqa.png"
+    assert png.read_bytes()[:4] == b"\x89PNG"
+    with open(out / "sweep.csv") as f:
+        assert len(list(csv.DictReader(f))) == 2
+
+
+def test_sweep_resume_reproduces_and_refuses_another_grid(runs):
+    root, argv = runs
+    out = root / "sweep"
+    before = json.loads((out / "sweep.json").read_text())["rows"]
+    assert sweep_commands.main(_args(sweep_commands, argv + ["--resume"])) == 0
+    assert json.loads((out / "sweep.json").read_text())["rows"] == before
+    other = [a if a != "gamma=2" else "gamma=3" for a in argv] + ["--resume"]
+    with pytest.raises(SystemExit, match="different settings"):
+        sweep_commands.main(_args(sweep_commands, other))
+
+
+def test_instrumented_decisions_carry_end_points_and_feedback(runs):
+    root, _ = runs
+    records = read_records(root / "ablate" / "episodes.jsonl")
+    seen = 0
+    for rec in records:
+        assert rec["stop"] in ("commit", "budget", "no_frontier")
+        assert set(rec["funnel"]) == {"screens", "cells", "crop_checks", "crops_passed"}
+        ds = rec["decisions"]
+        for a, b in zip(ds, ds[1:]):
+            if b["step"] == a["step"] + 1:
+                assert a["end_pos"] == b["pos"]  # H_t closes a move where the next one starts
+                assert isinstance(a["evidence"], bool)
+                seen += 1
+        if ds and rec["stop"] == "budget":
+            assert "end_pos" in ds[-1]
+    assert seen > 0
+    no_dp = [r for r in records if r["config"] == "no-dp"]
+    assert all(r["funnel"]["screens"] == 0 for r in no_dp)  # w/o DP never screens regions
+
+
+def test_ablation_table_4(runs):
+    root, _ = runs
+    out = root / "ablate"
+    t = json.loads((out / "tables.json").read_text())["tables"][0]
+    assert t["table"] == 4 and t["task"] == "eqa"
+    rows = {r["method"]: r for r in t["rows"]}
+    assert list(rows) == ["ace", "no-dp", "no-ahs", "no-vfr", "no-hlp"]
+    for m in ("no-dp", "no-ahs", "no-vfr", "no-hlp"):
+        r = rows[m]
+        assert r["ref"] == "ace" and r["matched"] == 2
+        assert r["llm_match_delta"] == pytest.approx(r["llm_match"] - rows["ace"]["llm_match"],
+                                                     abs=0.02)
+    md = (out / "table4_eqa.md").read_text()
+    assert "w/o HLP" in md and "LLM-Match SPL" in md
+    assert (out / "table4_eqa.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_vlm_replacement_table(runs):
+    root, _ = runs
+    rows = json.loads((root / "vlm" / "table7.json").read_text())["rows"]
+    assert [r["vlm"] for r in rows] == ["sim:strong", "sim:weak"]
+    strong, weak = rows
+    assert strong["priced_as"] == "gpt-4o" and strong["tokens_in"] > 0
+    assert strong["cost_usd"] == pytest.approx(
+        (5.0 * strong["tokens_in"] + 15.0 * strong["tokens_out"]) / 1e6, abs=1e-6)
+    assert weak["cost_usd"] is None and weak["model"] == "simulated-weak"
+    # each backend ran on its own cache: the weak model paid for its own requests
+    assert weak["sent"] > 0
+    assert (root / "vlm" / "vlm" / "sim-weak" / "episodes.jsonl").exists()
+
+
+def test_analyze_compares_ace_with_each_ablation(runs, tmp_path):
+    root, _ = runs
+    args = _args(analysis_commands, [str(root / "ablate"), "--out", str(tmp_path), "--k-max", "4"])
+    res = analysis_commands.run_analysis(args)
+    doc = res["json"]
+    assert doc["pairs"] == {"dp": ["ace", "no-dp"], "ahs": ["ace", "no-ahs"],
+                            "vfr": ["ace", "no-vfr"], "hlp": ["ace", "no-hlp"]}
+    ace = doc["groups"]["ace"]
+    assert ace["sources"]["stop"] == "recorded" and ace["budget"]["eqa"] == 3
+    assert ace["steps_scores"]["n"] == 2 and len(ace["weak_rtc"]["rate"]) == 4
+    assert ace["funnel"]["answer"]["source"] == "recorded"
+    pr = doc["comparisons"]["pr"]
+    assert pr["a"] == "ace" and pr["b"] == "no-hlp" and pr["k_test"] == 4
+    for name in ("steps_scores", "weak_rtc", "reselection"):
+        assert (tmp_path / f"{name}.png").read_bytes()[:4] == b"\x89PNG"
+    report = (tmp_path / "report.md").read_text()
+    assert "Weak-RTC commitment" in report and "PR(K), Eq. 32" in report
+    # --against: one configuration of each run, matched by episode
+    args = _args(analysis_commands, [str(root / "ablate"), "--config", "ace", "--against",
+                                     str(root / "ablate"), "--against-config", "no-hlp", "--out",
+                                     str(tmp_path / "b"), "--k-max", "3"])
+    doc = analysis_commands.run_analysis(args)["json"]
+    assert set(doc["groups"]) == {"ablate:ace", "ablate:no-hlp"}  # run folder:config
+    assert doc["comparisons"]["pr"]["per_k"][0]["n"] == 2
+
+
+class _Crash(RuntimeError):
+    pass
+
+
+def test_instrumented_resume_attributes_every_request_once(runs, tmp_path):
+    """Killed right after a checkpoint and resumed, a run records the same per-episode request
+    sources (kept in the checkpoint's host state) as an uninterrupted run."""
+    from acejax.config import CameraConfig, SimConfig
+    from acejax.run.commands import build_queue, jobs_for
+    from acejax.run.driver import RunSettings
+    from acejax.run.instrument import InstrumentedEvaluator
+    from acejax.tasks.suites import build_suite
+    sim = SimConfig(camera=CameraConfig(width=64, height=64))
+    suite = build_suite("demo-eqa", sim)
+    configs, jobs = jobs_for(suite, ["ace"], 2)
+    settings = RunSettings(batch=4, budget_eqa=4, checkpoint_every=2, progress=False)
+
+    class Crashing(InstrumentedEvaluator):
+        def step(self):
+            if self.global_step == 2:
+                raise _Crash
+            super().step()
+
+    def run(cls, out, resume=False):
+        queue = build_queue("sim", suite.bank, None, None, 0, out / "cache.sqlite")
+        try:
+            return cls(jobs, configs, queue, suite.bank, sim, out, settings).run(resume=resume)
+        finally:
+            queue.close()
+
+    whole = run(InstrumentedEvaluator, tmp_path / "a")
+    with pytest.raises(_Crash):
+        run(Crashing, tmp_path / "b")
+    resumed = run(InstrumentedEvaluator, tmp_path / "b", resume=True)
+    key = lambda recs: {r["job_id"]: r for r in recs}
+    assert key(resumed) == key(whole)
+    assert all(r["vlm_sources"] for r in whole)
