@@ -59,9 +59,12 @@ def jobs_for(suite, methods, episodes=None):
            + [("goat", e) for e in suite.goat])
     if episodes is not None:
         eps = eps[:episodes]
+    # Longest first (GOAT chains several subtasks), so continuous batching ends with short jobs
+    # instead of one long episode running alone.
+    eps.sort(key=lambda te: {"goat": 0, "ovon": 1, "eqa": 2}[te[0]])
     jobs = []
-    for ci, name in enumerate(methods):
-        for task, e in eps:
+    for task, e in eps:
+        for ci, name in enumerate(methods):
             jobs.append(eqa_job(e, ci, name) if task == "eqa" else nav_job(e, task, ci, name))
     return configs, jobs
 
@@ -108,7 +111,8 @@ def main(args) -> int:
                         args.cache or out / "vlm-cache.sqlite")
     configs, jobs = jobs_for(suite, methods, args.episodes)
     settings = RunSettings(batch=args.batch, checkpoint_every=args.checkpoint_every,
-                           progress=not args.no_progress)
+                           progress=not args.no_progress, budget_eqa=suite.spec.budget_eqa,
+                           budget_goal=suite.spec.budget_goal)
     if args.budget is not None:
         settings.budget_eqa = settings.budget_goal = args.budget
     ev = Evaluator(jobs, configs, queue, suite.bank, sim, out, settings)

@@ -1,7 +1,8 @@
 """Named suites with fixed seeds: the episodes a run evaluates.
 
-``demo*`` suites are small enough for CI and the README (minutes on 2 CPU cores); the others
-are at the scale of the paper's splits: A-EQA's 184- and 41-question subsets, a GOAT-Bench
+``demo*`` suites are small enough for CI and the README (minutes on 2 CPU cores: they also cap
+each (sub)task at 20 decision steps instead of the protocol's 50); the others are at the scale
+of the paper's splits: A-EQA's 184- and 41-question subsets, a GOAT-Bench
 278-subtask subset and an HM3D-OVON-like set. Each suite draws its own houses (seed ranges do
 not overlap), so no two suites share a scene.
 """
@@ -36,20 +37,26 @@ class SuiteSpec:
     goat: int = 0
     goat_houses: tuple[int, ...] = ()
     seed: int = 0
+    budget_eqa: int = 50  # decision steps per question (3D-Mem's A-EQA protocol)
+    budget_goal: int = 50  # decision steps per navigation (sub)task
 
 
 def _range(start: int, n: int) -> tuple[int, ...]:
     return tuple(range(start, start + n))
 
 
+_DEMO_BUDGET = dict(budget_eqa=20, budget_goal=20)
+
 SUITES: dict[str, SuiteSpec] = {
     "demo": SuiteSpec("one EQA question per A-EQA category, 2 OVON episodes, a 5-subtask GOAT "
                       "episode, over 3 houses", eqa=7, eqa_houses=(0, 1), ovon=2,
-                      ovon_houses=(2,), goat=5, goat_houses=(2,)),
+                      ovon_houses=(2,), goat=5, goat_houses=(2,), **_DEMO_BUDGET),
     "demo-eqa": SuiteSpec("7 EQA questions (one per category) over 2 houses", eqa=7,
-                          eqa_houses=(0, 1)),
-    "demo-ovon": SuiteSpec("4 OVON episodes over 2 houses", ovon=4, ovon_houses=(2, 3)),
-    "demo-goat": SuiteSpec("one GOAT episode of 5 subtasks", goat=5, goat_houses=(2,)),
+                          eqa_houses=(0, 1), **_DEMO_BUDGET),
+    "demo-ovon": SuiteSpec("4 OVON episodes over 2 houses", ovon=4, ovon_houses=(2, 3),
+                           **_DEMO_BUDGET),
+    "demo-goat": SuiteSpec("one GOAT episode of 5 subtasks", goat=5, goat_houses=(2,),
+                           **_DEMO_BUDGET),
     "aeqa-184": SuiteSpec("184 EQA questions in A-EQA-184's category mix over 57 houses",
                           eqa=184, eqa_houses=_range(1000, 57)),
     "aeqa-41": SuiteSpec("41 EQA questions (the ablation subset's size) over 41 houses",
@@ -64,6 +71,7 @@ SUITES: dict[str, SuiteSpec] = {
 @dataclass
 class Suite:
     name: str
+    spec: SuiteSpec
     bank: SceneBank
     questions: list[EQAQuestion]
     ovon: list[NavEpisode]
@@ -109,7 +117,7 @@ def build_suite(name: str, sim: SimConfig = SimConfig()) -> Suite:
         goat += parse_goat_scene(data, f"<suite {name}>")
     if left > 0:
         raise SuiteError(f"suite {name}: houses supply {spec.goat - left} of {spec.goat} subtasks")
-    return Suite(name, bank, questions, ovon, goat)
+    return Suite(name, spec, bank, questions, ovon, goat)
 
 
 def _vps(scene):

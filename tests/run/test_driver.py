@@ -1,0 +1,100 @@
+"""End-to-end runs of the batched loop on the demo suites (tiny budgets, small images)."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from acejax.config import CameraConfig, SimConfig
+from acejax.run.commands import build_queue, jobs_for
+from acejax.run.driver import Evaluator, RunSettings
+from acejax.tasks.suites import build_suite
+
+SIM = SimConfig(camera=CameraConfig(width=64, height=64))
+SETTINGS = dict(batch=3, budget_eqa=3, budget_goal=3, progress=False)
+
+
+@pytest.fixture(scope="module")
+def demo():
+    return build_suite("demo", SIM)
+
+
+def _run(suite, out, methods=("ace", "baseline-2"), episodes=None, **kw):
+    configs, jobs = jobs_for(suite, list(methods), episodes)
+    queue = build_queue("sim", suite.bank, None, None, 0, out / "cache.sqlite")
+    try:
+        ev = Evaluator(jobs, configs, queue, suite.bank, SIM, out, RunSettings(**{**SETTINGS, **kw}))
+        return ev.run(), jobs
+    finally:
+        queue.close()
+
+
+def _strip(records):
+    return {r["job_id"]: r for r in records}
+
+
+def test_demo_runs_every_task_and_is_deterministic(demo, tmp_path):
+    recs, jobs = _run(demo, tmp_path / "a")
+    by_id = _strip(recs)
+    assert set(by_id) == {j.job_id for j in jobs}  # every job exactly once
+    assert len(recs) == len(jobs)
+    tasks = {r["task"] for r in recs}
+    assert tasks == {"eqa", "ovon", "goat"}
+    for r in recs:
+        if r["task"] == "eqa":
+            assert 1 <= r["llm_score"] <= 5 and 0.0 <= r["llm_match_spl"] <= r["llm_match"] <= 1.0
+            assert r["steps"] <= 3 and r["prediction"]
+        else:
+            n = 5 if r["task"] == "goat" else 1
+            assert len(r["subtasks"]) == n
+            for s in r["subtasks"]:
+                assert s["steps"] <= 3 and 0.0 <= s["spl"] <= float(s["success"])
+        assert sum(v for k, v in r["vlm"].items() if k != "fallbacks") > 0
+        assert "fallbacks" not in r["vlm"]  # the simulated VLM always answers validly
+    ace = [r for r in recs if r["config"] == "ace" and r["decisions"]]
+    assert ace, "ACE explored at least once"
+    d = ace[0]["decisions"][0]
+    assert len(d["r"]) == len(d["h"]) == len(d["kappa"]) == len(d["frontiers"])
+    # determinism: a second run with the same seed gives identical records
+    recs2, _ = _run(demo, tmp_path / "b")
+    assert _strip(recs2) == by_id
+
+
+def test_refuses_to_overwrite_a_finished_run(demo, tmp_path):
+    _run(demo, tmp_path, methods=("baseline-2",), episodes=1)
+    with pytest.raises(FileExistsError, match="--resume"):
+        _run(demo, tmp_path, methods=("baseline-2",), episodes=1)
+
+
+def test_sigkill_and_resume_give_the_uninterrupted_results(tmp_path):
+    """A run killed with SIGKILL after its first checkpoint, resumed with --resume, ends with
+    every episode exactly once and the records of an uninterrupted run."""
+    args = [sys.executable, "-m", "acejax.cli", "run", "--suite", "demo-eqa", "--methods",
+            "ace", "--batch", "2", "--budget", "4", "--resolution", "64", "--checkpoint-every",
+            "2", "--no-progress"]
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    full, killed = tmp_path / "full", tmp_path / "killed"
+    subprocess.run(args + ["--out", str(full)], check=True, env=env, capture_output=True)
+    proc = subprocess.Popen(args + ["--out", str(killed)], env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    deadline = time.time() + 600
+    ck = killed / "checkpoints"
+    while time.time() < deadline and proc.poll() is None:
+        if ck.exists() and any(p.name.isdigit() and int(p.name) >= 4 for p in ck.iterdir()):
+            break
+        time.sleep(0.2)
+    assert proc.poll() is None, "the run ended before it could be killed"
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    done_before = sum(1 for _ in open(killed / "episodes.jsonl")) if (killed / "episodes.jsonl").exists() else 0
+    assert done_before < 7
+    subprocess.run(args + ["--out", str(killed), "--resume"], check=True, env=env, capture_output=True)
+    a = [json.loads(l) for l in open(full / "episodes.jsonl")]
+    b = [json.loads(l) for l in open(killed / "episodes.jsonl")]
+    assert len(b) == len({r["job_id"] for r in b}) == 7
+    assert _strip(a) == _strip(b)
