@@ -5,8 +5,10 @@ A frame is one slot's mapping step: fusing its panorama of V views (4 by default
 TSDF, re-deriving the 2-D maps and the island, accumulating coverage, extracting frontiers with
 κ. Each slot walks its own house (``--houses`` distinct houses, cycled over the slots): the
 first ``--warmup-steps`` steps (and the compilation) are not timed, so the timed steps run on
-maps of a started episode; frames/s = slots × timed steps / seconds. The reference runs on
-``min(B, --ref-slots)`` slots, one at a time (its per-frame cost does not depend on B).
+maps of a started episode; frames/s = slots × timed steps / seconds, the fastest of
+``--repeats`` replays of the timed steps from the same map (the reference: of each step). The
+reference runs on ``min(B, --ref-slots)`` slots, one at a time (its per-frame cost does not
+depend on B).
 
 Prints a table and writes ``results/bench_mapping.json`` as ``{"rows": [{"impl", "device",
 "batch", "resolution", "frames_per_s", "bytes_per_slot", ...}, ...]}``; rows already in the
@@ -44,6 +46,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--steps", type=int, default=4, help="timed steps per slot")
     parser.add_argument("--warmup-steps", type=int, default=4,
                         help="untimed steps first (the compile, then a started map)")
+    parser.add_argument("--repeats", type=int, default=3,
+                        help="timings per measurement; the fastest counts (shared machines)")
     parser.add_argument("--houses", type=int, default=4, help="distinct houses over the slots")
     parser.add_argument("--ref-slots", type=int, default=2,
                         help="slots the NumPy reference runs per row")
@@ -73,7 +77,7 @@ def _slots(a: np.ndarray, B: int, D: int) -> np.ndarray:
     return a[np.arange(B) % D]
 
 
-def _run_jax(B, houses, poses, obs, config, warmup):
+def _run_jax(B, houses, poses, obs, config, warmup, repeats):
     from acejax.mapping.state import DepthViews, init_map
     from acejax.mapping.step import map_step_batch
 
@@ -96,16 +100,20 @@ def _run_jax(B, houses, poses, obs, config, warmup):
         updated.append(np.sum(np.asarray(m.weight) != before) / B)
     timed = [inputs(t) for t in range(warmup, T)]
     jax.block_until_ready(timed)
-    start = time.perf_counter()
-    for o, p in timed:
-        m, fr = map_step_batch(m, o, p, ranges)
-    jax.block_until_ready((m, fr))
-    seconds = time.perf_counter() - start
+    seconds = []
+    for _ in range(repeats):  # each repeat replays the timed steps from the same map
+        run = jax.tree.map(jnp.copy, m)
+        jax.block_until_ready(run)
+        start = time.perf_counter()
+        for o, p in timed:
+            run, fr = map_step_batch(run, o, p, ranges)
+        jax.block_until_ready((run, fr))
+        seconds.append(time.perf_counter() - start)
     fr_bytes = sum(int(np.asarray(a).nbytes) for a in jax.tree.leaves(fr)) // B
-    return B * len(timed) / seconds, m.spec, float(np.mean(updated)), fr_bytes
+    return B * len(timed) / min(seconds), m.spec, float(np.mean(updated)), fr_bytes
 
 
-def _run_reference(n_slots, houses, poses, obs, config, warmup):
+def _run_reference(n_slots, houses, poses, obs, config, warmup, repeats):
     from acejax.mapping import reference as ref
     from acejax.mapping.state import init_map
 
@@ -117,11 +125,15 @@ def _run_reference(n_slots, houses, poses, obs, config, warmup):
         r = ref.RefMap.empty(m0.spec, np.asarray(m0.origin))
         for t in range(T):
             views = (obs.depth[t, h], obs.K[t, h], obs.T_c2w[t, h])
-            start = time.perf_counter()
-            r = ref.coverage(ref.integrate(r, *views), *views)
-            ref.frontiers(r, poses[h, t])
+            best = float("inf")
+            for _ in range(repeats if t >= warmup else 1):  # the functions are pure
+                start = time.perf_counter()
+                out = ref.coverage(ref.integrate(r, *views), *views)
+                ref.frontiers(out, poses[h, t])
+                best = min(best, time.perf_counter() - start)
+            r = out
             if t >= warmup:
-                seconds += time.perf_counter() - start
+                seconds += best
     return n_slots * (T - warmup) / seconds
 
 
@@ -164,8 +176,8 @@ def _plan(args) -> list[tuple[int, int]]:
 
 
 def main(args: argparse.Namespace) -> int:
-    if args.steps < 1 or args.warmup_steps < 1 or args.houses < 1 or args.views < 1:
-        raise ValueError("--steps, --warmup-steps, --houses and --views must be >= 1")
+    if min(args.steps, args.warmup_steps, args.houses, args.views, args.repeats) < 1:
+        raise ValueError("--steps, --warmup-steps, --houses, --views and --repeats must be >= 1")
     pairs = _plan(args)
     config = MapConfig()
     device = args.device_name or _device_label()
@@ -189,10 +201,10 @@ def main(args: argparse.Namespace) -> int:
         for impl in args.impl:
             if impl == "jax":
                 fps, spec, upd, fr_bytes = _run_jax(B, houses, poses, obs, config,
-                                                    args.warmup_steps)
+                                                    args.warmup_steps, args.repeats)
             else:
                 fps = _run_reference(min(B, args.ref_slots), houses, poses, obs, config,
-                                     args.warmup_steps)
+                                     args.warmup_steps, args.repeats)
                 spec, upd, fr_bytes = MapSpec.from_config(config), None, None
             wx, wy = spec.window(spec.tsdf_half)
             cx, cy = spec.window(spec.coverage_half)

@@ -139,8 +139,20 @@ def bearing_key(theta, levels: int):
     return jnp.clip(scaled.astype(jnp.int32), 0, levels - 1)
 
 
-def _segment_sum(x, seg, n):
-    return jax.ops.segment_sum(x, seg, num_segments=n)
+def _block_reduce(x: jax.Array, is_start: jax.Array, last: jax.Array, op) -> jax.Array:
+    """Per entry, ``op`` over its block of consecutive entries (blocks begin where
+    ``is_start``; ``last`` [P] is each entry's block end). A segmented inclusive scan by
+    doubling (log2 P shifted steps, no scatter), read at the block ends."""
+    n = x.shape[0]
+    v, f = x, is_start
+    step = 1
+    while step < n:  # static: after the step, v[k] covers (k − 2·step, k] within the block
+        v_prev = jnp.concatenate([jnp.zeros((step,), x.dtype), v[:n - step]])
+        f_prev = jnp.concatenate([jnp.ones((step,), bool), f[:n - step]])
+        v = jnp.where(f, v, op(v_prev, v))
+        f = f | f_prev
+        step *= 2
+    return v[last]
 
 
 def frontiers(map_: MapState, agent_pose: jax.Array) -> Frontiers:
@@ -181,52 +193,52 @@ def frontiers(map_: MapState, agent_pose: jax.Array) -> Frontiers:
     order = jnp.argsort(comp * levels + bearing_key(theta, levels))
     comp_s, th_s = comp[order], theta[order]
     pos = jnp.arange(P)
-    # entries of a component are contiguous: its first position is the count of entries of
-    # earlier components
-    n_comp = _segment_sum(jnp.ones(P, jnp.int32), comp, P + 1)
-    first_of = jnp.cumsum(n_comp) - n_comp
-    first = first_of[comp_s]
-    last = first + n_comp[comp_s] - 1
+    used_s = used[order]
+    # a component's entries are contiguous in sorted order: the block [first, last]
+    first = jnp.searchsorted(comp_s, comp_s, side="left", method="scan_unrolled")
+    last = jnp.searchsorted(comp_s, comp_s, side="right", method="scan_unrolled") - 1
+    start_of_block = pos == first
     nxt = jnp.minimum(pos + 1, P - 1)
     gap = jnp.where(pos == last, th_s[first] + two_pi - th_s, th_s[nxt] - th_s)
-    seg = jnp.minimum(comp_s, P)  # unused entries go to segment P (dropped below)
-    big_gap = jax.ops.segment_max(gap, seg, num_segments=P + 1)
-    at_max = gap == big_gap[seg]
-    k_star = jax.ops.segment_min(jnp.where(at_max, pos, P), seg, num_segments=P + 1)[seg]
+    big_gap = _block_reduce(gap, start_of_block, last, jnp.maximum)
+    k_star = _block_reduce(jnp.where(gap == big_gap, pos, P), start_of_block, last, jnp.minimum)
     arc_start = th_s[jnp.where(k_star == last, first, jnp.minimum(k_star + 1, P - 1))]
-    span = two_pi - big_gap[seg]
+    span = two_pi - big_gap
     pieces = jnp.where(span > max_span, jnp.ceil(span / max_span), 1.0)
     pieces = jnp.clip(pieces, 1.0, float(n_pieces))
     offset = jnp.mod(th_s - arc_start, two_pi)
     piece = jnp.floor(offset / jnp.maximum(span / pieces, 1e-12))
     piece = jnp.clip(piece, 0.0, pieces - 1.0).astype(jnp.int32)
 
-    # 4. candidates (component, sub-arc), keep the M largest with at least min cells
-    used_s = used[order]
+    # 4. candidates (component, sub-arc): sizes from running counts per sub-arc along the
+    # blocks; each candidate is represented by its first entry; keep the M largest
     n_cand = P * n_pieces
     cand = jnp.where(used_s, comp_s * n_pieces + piece, n_cand)
-    counts = _segment_sum(jnp.ones(P, jnp.int32), cand, n_cand + 1)[:n_cand]
-    ok = counts >= spec.min_frontier_cells
-    key = jnp.where(ok, counts * n_cand + (n_cand - 1 - jnp.arange(n_cand)), -1)
-    top_key, top_cand = top_m(key, M)
+    one_hot = ((piece[:, None] == jnp.arange(n_pieces)) & used_s[:, None]).astype(jnp.int32)
+    running = jnp.cumsum(one_hot, axis=0)  # [P, n_pieces], inclusive
+    before_block = jnp.where(first > 0, running[jnp.maximum(first - 1, 0), piece], 0)
+    count = running[last, piece] - before_block
+    is_rep = used_s & (running[pos, piece] - before_block == 1)
+    ok = is_rep & (count >= spec.min_frontier_cells)
+    key = jnp.where(ok, count * n_cand + (n_cand - 1 - cand), -1)
+    top_key, rep = top_m(key, M)
     valid = top_key >= 0
     overflow = jnp.maximum(jnp.sum(ok, dtype=jnp.int32) - M, 0)
-    slot_of_cand = jnp.full(n_cand + 1, M, jnp.int32).at[jnp.where(valid, top_cand, n_cand)].set(
-        jnp.where(valid, jnp.arange(M, dtype=jnp.int32), M))  # the dummy entry stays M
-    slot = slot_of_cand[cand]  # M = not kept
+    own = valid[:, None] & (cand[None, :] == cand[rep][:, None])  # [M, P] entry of frontier k
+    slot = jnp.where(jnp.any(own, axis=0), jnp.argmax(own, axis=0), M)  # M = not kept
 
     # 5. per-frontier quantities, in cell units from exact integer sums (so that ties between
     # equidistant cells and cells on the half-plane's edge are true ties)
     ci_s, cj_s = ci[order], cj[order]
-    ij_s = jnp.stack([ci_s, cj_s], -1)
-    size = _segment_sum(jnp.ones(P, jnp.int32), slot, M + 1)[:M]
-    mean_ij = (_segment_sum(ij_s, slot, M + 1)[:M].astype(jnp.float32)
-               / jnp.maximum(size, 1).astype(jnp.float32)[:, None])
-    fc = mean_ij + 0.5  # f in cell units
-    f = origin + fc * s
     axial, diag = outward_parts(map_.explored, ci_s, cj_s)
-    out = (_segment_sum(axial, slot, M + 1)[:M].astype(jnp.float32)
-           + _segment_sum(diag, slot, M + 1)[:M].astype(jnp.float32) * _INV_SQRT2)
+    per_cell = jnp.concatenate([jnp.ones((P, 1), jnp.int32), ci_s[:, None], cj_s[:, None],
+                                axial, diag], -1)  # [P, 7]
+    sums = jnp.sum(jnp.where(own[:, :, None], per_cell[None], 0), axis=1)  # [M, 7]
+    size = sums[:, 0]
+    fc = sums[:, 1:3].astype(jnp.float32) / jnp.maximum(size, 1).astype(jnp.float32)[:, None]
+    fc = fc + 0.5  # f in cell units
+    f = origin + fc * s
+    out = sums[:, 3:5].astype(jnp.float32) + sums[:, 5:7].astype(jnp.float32) * _INV_SQRT2
     norm = jnp.sqrt(jnp.sum(out * out, axis=-1, keepdims=True))
     to_f = f - agent_xy
     to_f_norm = jnp.sqrt(jnp.sum(to_f * to_f, axis=-1, keepdims=True))
@@ -265,12 +277,11 @@ def frontiers(map_: MapState, agent_pose: jax.Array) -> Frontiers:
     masks, kappa, tgt, found = jax.vmap(per_frontier)(w_start, f_cell, d)
 
     # fallback target: the frontier's own cell nearest f's cell (ties: smallest flat index)
-    own = slot[None, :] == jnp.arange(M)[:, None]  # [M, P]
     oi = ci_s[None, :] - f_cell[:, :1]
     oj = cj_s[None, :] - f_cell[:, 1:]
-    flat_s = idx[order]
-    key = jnp.where(own, (oi * oi + oj * oj) * (nx * ny) + flat_s[None, :], _NO_CELL)
-    pick = jnp.argmin(key, axis=1)
+    d2_own = jnp.where(own, oi * oi + oj * oj, _NO_CELL)
+    nearest = own & (d2_own == jnp.min(d2_own, axis=1, keepdims=True))
+    pick = jnp.argmin(jnp.where(nearest, idx[order][None, :], _NO_CELL), axis=1)
     own_tgt = jnp.stack([ci_s[pick], cj_s[pick]], -1)
     target = jnp.where(found[:, None], tgt, own_tgt)
 
