@@ -10,6 +10,9 @@ import sys
 # group name -> module; a module with SUBCOMMANDS registers its own sub-parsers.
 COMMANDS: dict[str, str] = {
     "run": "acejax.run.commands",
+    "sweep": "acejax.run.sweep_commands",
+    "ablate": "acejax.eval.ablation_commands",
+    "analyze": "acejax.eval.analysis_commands",
     "world": "acejax.world.commands",
 }
 # `acejax bench NAME`: benchmark scripts that print a table and write results/bench_NAME.json.
