@@ -75,3 +75,31 @@ def test_names_and_descriptions(scene):
     with pytest.raises(ValueError, match="tasks"):
         parse_goat_scene({"episodes": [{"episode_id": 0, "scene_id": "x", "start_position": [0, 0, 0],
                                         "start_rotation": [0, 0, 0, 1]}], "goals": {}})
+
+
+def test_exported_glb_and_goat_file_load_as_one_scene(scene, tmp_path):
+    """A user's view of a scene: a labelled GLB plus a GOAT-Bench episode file. Both load
+    (y-up → z-up), every goal names an instance present in the mesh with its category, and
+    the goal positions and view points lie on the mesh's floor footprint."""
+    from acejax.world.mesh import export_glb, load_scene_mesh
+
+    house, nav, vps = scene
+    glb = tmp_path / f"{scene_key(house)}.glb"
+    export_glb(house, glb)
+    episodes_file = tmp_path / f"{scene_key(house)}.json"
+    episodes_file.write_text(json.dumps(goat_scene(house, nav, vps, n_episodes=2, seed=3)))
+    mesh = load_scene_mesh(glb)
+    eps = load_goat_scene(episodes_file)
+    labelled = set(np.unique(mesh.face_instance).tolist())
+    lo, hi = mesh.vertices.min(0), mesh.vertices.max(0)
+    np.testing.assert_allclose(lo, house.bounds[0], atol=1e-4)
+    np.testing.assert_allclose(hi, house.bounds[1], atol=1e-4)
+    for ep in eps:
+        assert np.all(ep.start_position[:2] >= lo[:2]) and np.all(ep.start_position[:2] <= hi[:2])
+        for g in ep.goals:
+            for name in g.instance_ids:
+                iid = instance_id_of(name)
+                assert iid in labelled
+                assert mesh.instances[iid]["category"] == g.category
+            assert np.all((g.view_points[:, :2] >= lo[:2]) & (g.view_points[:, :2] <= hi[:2]))
+            assert np.allclose(g.view_points[:, 2], house.bounds[0][2], atol=1e-4)
