@@ -41,7 +41,7 @@ from typing import Any, Callable, ClassVar, Mapping
 
 from acejax.config import PLACE_TYPES
 from acejax.perception.backend import Decoding
-from acejax.perception.errors import ReplyError, RequestError
+from acejax.perception.errors import RequestError
 from acejax.perception.images import ImageRef, Overlay
 from acejax.perception.regions import N_CELLS
 from acejax.perception.schemas import Field, Schema, extract_json, fail

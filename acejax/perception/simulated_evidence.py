@@ -116,7 +116,6 @@ def visible_instances(key: str, scene: str, instance: np.ndarray, depth: np.ndar
     xs, ys, cell = gx[sel], gy[sel], gcell[sel]
     count_all = np.bincount(iv, minlength=m)
     ids = np.flatnonzero(count_all)
-    n = ids.size
     count = count_all[ids]
     big = np.iinfo(np.int64).max
     x0 = np.full(m, big, np.int64)

@@ -40,7 +40,7 @@ from acejax.policy.decision import (FrontierInputs, decide_batch, new_state,
                                     place_type_requests_batch, record_outcome_batch, reset_slots)
 from acejax.policy.params import ACEParams
 from acejax.run import device
-from acejax.run.agent import APPROACH_RADIUS_M, DONE, EXPLORE, SlotAgent, SlotView, StepPlan
+from acejax.run.agent import APPROACH_RADIUS_M, EXPLORE, SlotAgent, SlotView, StepPlan
 from acejax.run.bank import SceneBank
 from acejax.run.checkpoint import Checkpoints
 from acejax.run.jobs import Job
@@ -139,7 +139,7 @@ class Evaluator:
     # ------------------------------------------------------------------ state
 
     def _blank_state(self, scene_idx, config_idx) -> SlotsState:
-        B, cam = self.B, self.sim.camera
+        B = self.B
         lo = self.bank.bounds_lo[np.asarray(scene_idx)]
         hi = self.bank.bounds_hi[np.asarray(scene_idx)]
         status, history = new_state(B)

@@ -1046,7 +1046,6 @@ def _place_windows(ctx: _RoomCtx, pr: float):
 
 def _curtain(ctx: _RoomCtx, s, a, w, h, z0):
     """A curtain on a rod over the window at along-position ``a`` (width w, height h, sill z0)."""
-    rng = ctx.rng
     zb, zt = z0 - 0.15, min(z0 + h + 0.18, ctx.p.wall_height_m - 0.05)
     lo, hi = ctx.side_span(s)
     cw = min(w + 0.64, 2 * min(a - lo, hi - a) - 0.02)

@@ -2,7 +2,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from acejax.config import CameraConfig, MapConfig, SimConfig
+from acejax.config import CameraConfig, SimConfig
 from acejax.mapping.state import init_map
 from acejax.run.bank import SceneBank, SceneKeyError
 from acejax.run.device import geodesic_to, navigate, observe
