@@ -12,6 +12,8 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
+from acejax.world.vocab import ROOM_TYPES
+
 
 class ConfigError(ValueError):
     """A configuration value is out of range; the message names the field."""
@@ -22,20 +24,9 @@ def _check(cond: bool, name: str, value, why: str) -> None:
         raise ConfigError(f"{name}={value!r}: {why}")
 
 
-# Place types ℓ (Eq. 16) the VLM chooses from; P_sup (Eq. 24) is a subset of these.
-PLACE_TYPES: tuple[str, ...] = (
-    "living room",
-    "kitchen",
-    "bedroom",
-    "bathroom",
-    "hallway",
-    "dining room",
-    "office",
-    "closet",
-    "entrance",
-    "outdoor",
-    "unknown",
-)
+# Place types ℓ (Eq. 16) the VLM chooses from — the room types plus what a frontier view can
+# show beyond a room; P_sup (Eq. 24) is a subset of these.
+PLACE_TYPES: tuple[str, ...] = ROOM_TYPES + ("entrance", "outdoor", "unknown")
 # Locally suppressible contexts (Eq. 24): enclosed internal rooms, not corridors, entrances or
 # open continuations, which may still lead to new space.
 DEFAULT_SUPPRESSIBLE: tuple[str, ...] = (
