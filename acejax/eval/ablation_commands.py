@@ -50,7 +50,7 @@ def _run(s, suite, methods, out: Path, vlm: str, model, price_model=None,
     from acejax.run.commands import build_queue, jobs_for
     if not s["resume"] and (out / "episodes.jsonl").exists():
         raise SystemExit(f"acejax ablate: {out}/episodes.jsonl exists; pass --resume or another --out")
-    sim, settings = sim_config(s), run_settings(s)
+    sim, settings = sim_config(s), run_settings(s, suite)
     out.mkdir(parents=True, exist_ok=True)
     base_url = base_url or s["base_url"]
     sw.check_manifest(out, manifest_of({**s, "vlm": vlm, "model": model, "base_url": base_url},

@@ -146,8 +146,9 @@ def _plots(per, pairs, comps, p, out: Path, plots) -> dict:
     for kind in ("goal", "answer"):
         have = {g: r["funnel"][kind]["stages"] for g, r in per.items() if kind in r["funnel"]}
         if have:
+            order = list(dict.fromkeys(k for st in have.values() for k in st))
             figs[f"funnel_{kind}"] = str(plots.funnel(
-                have, out / f"funnel_{kind}.png",
+                have, out / f"funnel_{kind}.png", order=order,
                 title="EVP funnel" if kind == "goal" else "Region-evidence funnel"))
     for key, field, ylabel, name in (("ahs", "weak_rtc", "weak-RTC commitment rate", "weak_rtc"),
                                      ("vfr", "reselection", "exhausted-region reselection rate",

@@ -20,6 +20,11 @@ import numpy as np  # noqa: E402
 COLORS = ("#2a7ab9", "#d1495b", "#3c9d5d", "#edae49", "#7b5ea7", "#66a3a3", "#8c6d31")
 
 
+def _color(i: int):
+    """A distinct colour for series i (the fixed palette, then a wide colormap)."""
+    return COLORS[i] if i < len(COLORS) else plt.get_cmap("tab20")(i % 20)
+
+
 def _save(fig, path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -84,7 +89,8 @@ def rate_curves(curves: dict[str, dict], path, ylabel: str, xlabel: str = "K",
     "lo": [...], "hi": [...]} (fractions; NaN where undefined), with shaded bootstrap bands."""
     fig, ax = plt.subplots(figsize=(4.6, 3.2))
     scale = 100.0 if percent else 1.0
-    for c, (label, cur) in zip(COLORS, curves.items()):
+    for i, (label, cur) in enumerate(curves.items()):
+        c = _color(i)
         k = np.asarray(cur["k"], float)
         ax.plot(k, scale * np.asarray(cur["rate"], float), "o-", ms=3, color=c, label=label)
         ax.fill_between(k, scale * np.asarray(cur["lo"], float),
@@ -134,12 +140,12 @@ def steps_and_scores(groups: dict[str, dict], path, title: str = "") -> Path:
                 parts = b.violinplot([v], positions=[pos], widths=width * 0.95,
                                      showextrema=False)
                 for body in parts["bodies"]:
-                    body.set_facecolor(COLORS[gi % len(COLORS)])
+                    body.set_facecolor(_color(gi))
                     body.set_alpha(0.45)
             q1, med, q3 = np.percentile(v, [25, 50, 75])
-            b.vlines(pos, q1, q3, color=COLORS[gi % len(COLORS)], lw=3)
+            b.vlines(pos, q1, q3, color=_color(gi), lw=3)
             b.hlines(med, pos - width * 0.3, pos + width * 0.3, color="k", lw=1.5)
-        b.plot([], [], color=COLORS[gi % len(COLORS)], lw=6, alpha=0.6, label=l)
+        b.plot([], [], color=_color(gi), lw=6, alpha=0.6, label=l)
     b.set_xticks(range(1, 6))
     b.set_xlabel("answer score")
     b.set_ylabel("steps to answer")
@@ -151,26 +157,37 @@ def steps_and_scores(groups: dict[str, dict], path, title: str = "") -> Path:
     return _save(fig, path)
 
 
-def funnel(stages: dict[str, dict[str, float]], path, title: str = "") -> Path:
-    """Horizontal bars of a filtering funnel: stages[label] = {stage name: count} (stage order
-    as given; None counts are skipped), one group of bars per run."""
-    labels = list(stages)
-    names = list(dict.fromkeys(k for s in stages.values() for k in s))
-    fig, ax = plt.subplots(figsize=(6, 0.45 * len(names) * max(len(labels), 1) + 1.0))
-    h = 0.8 / max(len(labels), 1)
+def funnel(stages: dict[str, dict[str, float]], path, title: str = "",
+           order: list[str] | None = None) -> Path:
+    """A filtering funnel per run as small multiples (log-scaled bars, counts written on them):
+    stages[label] = {stage name: count}; ``order``: stage names top to bottom (default: as the
+    dicts list them). None counts (not recorded) show as "n/a". Runs whose first stage is 0 are
+    left out (nothing entered their funnel)."""
+    names = list(order or dict.fromkeys(k for s in stages.values() for k in s))
+    labels = [l for l, st in stages.items() if st.get(names[0])] or list(stages)[:1]
+    cols = min(4, max(len(labels), 1))
+    rows = -(-len(labels) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(3.4 * cols + 1.2, 0.34 * len(names) * rows + 0.9),
+                             squeeze=False, sharey=True)
     y = np.arange(len(names))[::-1]
-    for gi, (l, c) in enumerate(zip(labels, COLORS)):
+    top = max([v for st in stages.values() for v in st.values() if v] + [1])
+    for i, ax in enumerate(axes.ravel()):
+        if i >= len(labels):
+            ax.axis("off")
+            continue
+        l = labels[i]
         vals = [stages[l].get(n) for n in names]
-        ys = y + (gi - (len(labels) - 1) / 2) * h
-        ok = [v is not None for v in vals]
-        ax.barh(ys[ok], [v for v in vals if v is not None], h * 0.9, color=c, label=l)
-        for yy, v in zip(ys[ok], [v for v in vals if v is not None]):
-            ax.text(v, yy, f" {v:g}", va="center", fontsize=7)
-    ax.set_yticks(y, names)
-    ax.set_xlabel("count")
-    ax.legend(fontsize=8)
+        shown = [0.0 if v is None else float(v) for v in vals]
+        ax.barh(y, [max(v, 0.0) for v in shown], 0.7, color=_color(i), log=True)
+        for yy, v in zip(y, vals):
+            ax.text(0.9, yy, "n/a" if v is None else f"{v:g}", va="center", fontsize=7)
+        ax.set_xlim(0.8, top * 3)
+        ax.set_title(l, fontsize=9)
+        ax.set_yticks(y, names, fontsize=8)
+        ax.grid(alpha=0.3, axis="x")
     if title:
-        ax.set_title(title)
+        fig.suptitle(title)
+    fig.tight_layout()
     return _save(fig, path)
 
 

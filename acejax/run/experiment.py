@@ -95,10 +95,15 @@ def sim_config(settings: dict) -> SimConfig:
     return SimConfig(camera=CameraConfig(width=r, height=r))
 
 
-def run_settings(settings: dict):
+def run_settings(settings: dict, suite=None):
+    """RunSettings: the suite's step budgets (``SuiteSpec.budget_eqa/goal``) unless ``budget``
+    overrides both."""
     from acejax.run.driver import RunSettings
     rs = RunSettings(batch=settings["batch"], checkpoint_every=settings["checkpoint_every"],
                      progress=settings["progress"])
+    spec = getattr(suite, "spec", None)
+    if spec is not None:
+        rs.budget_eqa, rs.budget_goal = spec.budget_eqa, spec.budget_goal
     if settings["budget"] is not None:
         rs.budget_eqa = rs.budget_goal = int(settings["budget"])
     return rs

@@ -345,8 +345,29 @@ def evaluate(suite, configs: list[ACEConfig], jobs, queue, sim, out: Path, setti
     from acejax.run.instrument import InstrumentedEvaluator
     ev = InstrumentedEvaluator(jobs, configs, queue, suite.bank, sim, out, settings)
     records = ev.run(resume=resume)
-    write_json(Path(out) / "vlm_counters.json",
-               {"scope": "requests answered by this invocation (a resumed run counts only its "
-                         "own part; per-episode vlm_sources cover the whole run)",
-                "kinds": queue.counter_table()})
+    path = Path(out) / "vlm_counters.json"
+    rows = queue.counter_table()
+    if resume and path.exists():
+        rows = merge_counters(json.loads(path.read_text()).get("kinds", []), rows)
+    write_json(path, {"scope": "requests answered by every completed invocation of this run "
+                               "(an invocation killed before its end is missing; per-episode "
+                               "vlm_sources always cover the whole run)", "kinds": rows})
     return records
+
+
+def merge_counters(old: list[dict], new: list[dict]) -> list[dict]:
+    """Per-kind queue counter rows (``VLMQueue.counter_table``) of two invocations, summed."""
+    by = {}
+    for row in list(old) + list(new):
+        acc = by.setdefault(row["kind"], {"kind": row["kind"]})
+        for k, v in row.items():
+            if k == "kind":
+                continue
+            if isinstance(v, dict):
+                d = acc.setdefault(k, {})
+                for e, n in v.items():
+                    d[e] = d.get(e, 0) + n
+            else:
+                acc[k] = acc.get(k, 0) + v
+    total = by.pop("total", None)
+    return [by[k] for k in sorted(by)] + ([total] if total is not None else [])

@@ -104,8 +104,8 @@ def main(args) -> int:
         raise SystemExit(f"acejax sweep: {out}/episodes.jsonl exists; pass --resume or another --out")
     t0 = time.time()
     sim = sim_config(s)
-    settings = run_settings(s)
     suite = build_suite(s["suite"], sim)
+    settings = run_settings(s, suite)
     out.mkdir(parents=True, exist_ok=True)
     manifest = manifest_of(s, command="sweep", method=s["method"], axes=names,
                            random=s["random"], seed=s["seed"],

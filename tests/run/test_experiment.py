@@ -57,3 +57,14 @@ def test_shipped_experiments_resolve():
         cmd = "sweep" if module is sweep_commands else "ablate"
         s = resolve(_args(module, ["--experiment", str(f)]), cmd, defaults)
         assert s["suite"]
+
+
+def test_run_settings_take_the_suites_budgets_unless_overridden():
+    from types import SimpleNamespace
+    from acejax.run.experiment import run_settings
+    suite = SimpleNamespace(spec=SimpleNamespace(budget_eqa=20, budget_goal=30))
+    base = {"batch": 4, "checkpoint_every": 5, "progress": False, "budget": None}
+    rs = run_settings(base, suite)
+    assert (rs.batch, rs.budget_eqa, rs.budget_goal, rs.checkpoint_every) == (4, 20, 30, 5)
+    rs = run_settings({**base, "budget": 7}, suite)
+    assert (rs.budget_eqa, rs.budget_goal) == (7, 7)

@@ -114,3 +114,16 @@ def test_manifest_guards_resume(tmp_path):
     with pytest.raises(sw.SweepError, match=r"different settings \(axes\)"):
         sw.check_manifest(tmp_path, {"suite": "demo", "axes": ["gamma"]}, resume=True)
     assert not list(tmp_path.glob("*.tmp"))
+
+
+def test_merge_counters_sums_invocations():
+    a = [{"kind": "task_cue", "requests": 4, "sent": 3, "cost_usd": 0.5, "errors": {"timeout": 1}},
+         {"kind": "total", "requests": 4, "sent": 3, "cost_usd": 0.5, "errors": {"timeout": 1}}]
+    b = [{"kind": "hidden_space", "requests": 2, "sent": 0, "cost_usd": 0.0, "errors": {}},
+         {"kind": "task_cue", "requests": 1, "sent": 1, "cost_usd": 0.25, "errors": {"429": 2}},
+         {"kind": "total", "requests": 3, "sent": 1, "cost_usd": 0.25, "errors": {"429": 2}}]
+    m = sw.merge_counters(a, b)
+    assert [r["kind"] for r in m] == ["hidden_space", "task_cue", "total"]
+    assert m[1] == {"kind": "task_cue", "requests": 5, "sent": 4, "cost_usd": 0.75,
+                    "errors": {"timeout": 1, "429": 2}}
+    assert m[2]["requests"] == 7
