@@ -15,21 +15,6 @@ import jax
 import jax.numpy as jnp
 
 
-def _shift(x: jax.Array, step: int, axis: int, reverse: bool, fill) -> jax.Array:
-    """x moved by ``step`` along ``axis`` (towards higher indices unless reverse), ``fill`` in."""
-    n = x.shape[axis]
-    if step >= n:
-        return jnp.full(x.shape, fill, x.dtype)
-    pad_shape = list(x.shape)
-    pad_shape[axis] = step
-    pad = jnp.full(pad_shape, fill, x.dtype)
-    if reverse:
-        kept = jax.lax.slice_in_dim(x, step, n, axis=axis)
-        return jnp.concatenate([kept, pad], axis=axis)
-    kept = jax.lax.slice_in_dim(x, 0, n - step, axis=axis)
-    return jnp.concatenate([pad, kept], axis=axis)
-
-
 # Bit-packed rows: cell [i, j] is bit j % 32 of word [i, j // 32] (uint32), so a run fill along
 # j moves 32 cells per word operation and one along i moves whole words.
 _BITS = 32
@@ -51,16 +36,32 @@ def unpack_bits(words: jax.Array, ny: int) -> jax.Array:
     return bits.reshape(nx, nw * _BITS)[:, :ny].astype(bool)
 
 
-def _shift_bits(x: jax.Array, k: int, reverse: bool) -> jax.Array:
-    """Packed rows moved by k cells along j (towards higher j unless reverse), zeros in."""
-    q, r = divmod(k, _BITS)
-    y = _shift(x, q, 1, reverse, 0) if q else x
-    if not r:
-        return y
-    z = _shift(x, q + 1, 1, reverse, 0)
+def _shift_j(x: jax.Array, k: jax.Array, reverse: bool) -> jax.Array:
+    """Packed rows [nx, nw] moved by k cells along j (towards higher j unless reverse), zeros
+    in; k is traced (0 ≤ k < 32·nw)."""
+    nw = x.shape[1]
+    q = k // _BITS
+    r = (k % _BITS).astype(jnp.uint32)
+    pad = jnp.zeros_like(x)
     if reverse:
-        return (y >> r) | (z << (_BITS - r))
-    return (y << r) | (z >> (_BITS - r))
+        ext = jnp.concatenate([x, pad, pad], 1)
+        y = jax.lax.dynamic_slice(ext, (0, q), x.shape)
+        z = jax.lax.dynamic_slice(ext, (0, q + 1), x.shape)
+        return jnp.where(r == 0, y, (y >> r) | (z << (_BITS - r)))
+    ext = jnp.concatenate([pad, pad, x], 1)
+    y = jax.lax.dynamic_slice(ext, (0, 2 * nw - q), x.shape)
+    z = jax.lax.dynamic_slice(ext, (0, 2 * nw - q - 1), x.shape)
+    return jnp.where(r == 0, y, (y << r) | (z >> (_BITS - r)))
+
+
+def _shift_i(x: jax.Array, k: jax.Array, reverse: bool) -> jax.Array:
+    """Packed rows [nx, nw] moved by k rows along i (towards higher i unless reverse), zeros
+    in; k is traced (0 ≤ k < nx)."""
+    nx = x.shape[0]
+    pad = jnp.zeros_like(x)
+    if reverse:
+        return jax.lax.dynamic_slice(jnp.concatenate([x, pad], 0), (k, 0), x.shape)
+    return jax.lax.dynamic_slice(jnp.concatenate([pad, x], 0), (nx - k, 0), x.shape)
 
 
 def cell_list(mask: jax.Array, capacity: int):
@@ -92,49 +93,43 @@ def cell_list(mask: jax.Array, capacity: int):
     return jnp.where(w < words.shape[0], flat, nx * ny).astype(jnp.int32), upto[-1]
 
 
-def _fill_levels(n: int) -> list[int]:
-    steps, k = [], 1
-    while k < n:
-        steps.append(k)
-        k *= 2
-    return steps
+def _levels(n: int) -> int:
+    """Doubling levels that span n cells: steps 1, 2, 4, … < n."""
+    return max(1, (n - 1).bit_length())
 
 
 def flood_fill(mask: jax.Array, seed: jax.Array) -> jax.Array:
     """bool [nx, ny]: cells of ``mask`` 4-connected (through mask cells) to a ``seed`` cell.
 
     Rounds of run fills along j then i until nothing changes. A run fill in one direction is a
-    doubling scan: at level l, ``reach`` takes the cells 2^l back when ``open_l`` (all of the
-    last 2^l cells lie in the mask) holds; the ``open_l`` depend only on the mask and are built
-    once.
+    doubling scan: at level l, ``reach`` takes the cells 2^l back where ``open_l`` (all of the
+    last 2^l cells lie in the mask) holds. The ``open_l`` depend only on the mask and are built
+    once. Levels run in ``lax`` loops, so that every level's input is materialised: unrolled,
+    XLA fused the levels into each other and recomputed them (3× the CPU time).
     """
     nx, ny = mask.shape
     F = pack_bits(mask)
-    shifts = {
-        "j+": lambda x, k: _shift_bits(x, k, False),
-        "j-": lambda x, k: _shift_bits(x, k, True),
-        "i+": lambda x, k: _shift(x, k, 0, False, 0),
-        "i-": lambda x, k: _shift(x, k, 0, True, 0),
-    }
-    levels = {"j": _fill_levels(ny), "i": _fill_levels(nx)}
-    opens = {}
-    for name, shift in shifts.items():
-        o, per_level = F, []
-        for k in levels[name[0]]:
-            per_level.append(o)
-            o = o & shift(o, k)
-        opens[name] = per_level
+    directions = [(_shift_j, False, _levels(ny)), (_shift_j, True, _levels(ny)),
+                  (_shift_i, False, _levels(nx)), (_shift_i, True, _levels(nx))]
 
-    def run_fill(x, name):
-        shift = shifts[name]
-        for k, o in zip(levels[name[0]], opens[name]):
-            x = x | (o & shift(x, k))
-        return x
+    def opens_of(shift, reverse, n_levels):  # [levels, nx, nw]: open_l for l = 0, 1, …
+        def level(o, l):
+            return o & shift(o, jnp.left_shift(1, l), reverse), o
+        return jax.lax.scan(level, F, jnp.arange(n_levels))[1]
+
+    opens = [opens_of(*d) for d in directions]
+
+    def run_fill(x, d):
+        shift, reverse, n_levels = directions[d]
+
+        def level(l, x):
+            return x | (opens[d][l] & shift(x, jnp.left_shift(1, l), reverse))
+        return jax.lax.fori_loop(0, n_levels, level, x)
 
     def body(state):
         x, _ = state
-        y = run_fill(x, "j+") | run_fill(x, "j-")
-        y = run_fill(y, "i+") | run_fill(y, "i-")
+        y = run_fill(x, 0) | run_fill(x, 1)
+        y = run_fill(y, 2) | run_fill(y, 3)
         return y, jnp.any(y != x)
 
     S = pack_bits(seed & mask)

@@ -18,7 +18,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from acejax.mapping.projection import project_block, window_start
+from acejax.mapping.projection import as_views, project_block, window_start
 from acejax.mapping.state import MapSpec, MapState
 
 
@@ -68,10 +68,7 @@ def coverage(map_: MapState, obs, range_m: jax.Array | float | None = None) -> M
     spec = map_.spec
     r = spec.coverage_range_m if range_m is None else jnp.minimum(
         jnp.asarray(range_m, jnp.float32), spec.coverage_range_m)
-    depth = jnp.asarray(obs.depth, jnp.float32)
-    K = jnp.asarray(obs.K, jnp.float32)
-    T = jnp.asarray(obs.T_c2w, jnp.float32)
-
+    depth, K, T = as_views(obs, "coverage")
     start, seen = _seen(spec, map_.origin, r, depth, K, T)
 
     def body(cov, view):

@@ -44,7 +44,7 @@ HALF_PLANE_TOL = 1e-4
 _NO_CELL = jnp.iinfo(jnp.int32).max
 _INV_SQRT2 = float(1.0 / math.sqrt(2.0))
 
-# The 8 neighbour offsets (di, dj) and their unit vectors.
+# The 8 neighbour offsets (di, dj).
 _OFFSETS = tuple((di, dj) for di in (-1, 0, 1) for dj in (-1, 0, 1) if (di, dj) != (0, 0))
 
 
@@ -142,16 +142,21 @@ def bearing_key(theta, levels: int):
 def _block_reduce(x: jax.Array, is_start: jax.Array, last: jax.Array, op) -> jax.Array:
     """Per entry, ``op`` over its block of consecutive entries (blocks begin where
     ``is_start``; ``last`` [P] is each entry's block end). A segmented inclusive scan by
-    doubling (log2 P shifted steps, no scatter), read at the block ends."""
+    doubling, read at the block ends: after level l, v[k] covers (k − 2^(l+1), k] ∩ block.
+    The levels run in a ``fori_loop`` so that each level's input is materialised (unrolled,
+    XLA fused the levels into each other and recomputed them: 12× the CPU time)."""
     n = x.shape[0]
-    v, f = x, is_start
-    step = 1
-    while step < n:  # static: after the step, v[k] covers (k − 2·step, k] within the block
-        v_prev = jnp.concatenate([jnp.zeros((step,), x.dtype), v[:n - step]])
-        f_prev = jnp.concatenate([jnp.ones((step,), bool), f[:n - step]])
-        v = jnp.where(f, v, op(v_prev, v))
-        f = f | f_prev
-        step *= 2
+
+    def level(l, state):
+        v, f = state
+        step = jnp.left_shift(1, l)
+        v_prev = jax.lax.dynamic_slice(jnp.concatenate([jnp.zeros((n,), x.dtype), v]),
+                                       (n - step,), (n,))
+        f_prev = jax.lax.dynamic_slice(jnp.concatenate([jnp.ones((n,), bool), f]),
+                                       (n - step,), (n,))
+        return jnp.where(f, v, op(v_prev, v)), f | f_prev
+
+    v, _ = jax.lax.fori_loop(0, max(1, math.ceil(math.log2(n))), level, (x, is_start))
     return v[last]
 
 

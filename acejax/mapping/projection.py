@@ -54,3 +54,15 @@ def project_block(spec: MapSpec, origin, start_xy, ks, K, T_c2w, wx, wy, image_h
     d2 = dx * dx + dy * dy + dz * dz
     return zc, pixel, in_image, d2
 
+
+def as_views(obs, caller: str):
+    """(depth f32 [V, H, W], K f32 [V, 3, 3], T_c2w f32 [V, 4, 4]) of one slot's observation;
+    ValueError naming ``caller`` and the shapes otherwise."""
+    depth = jnp.asarray(obs.depth, jnp.float32)
+    K = jnp.asarray(obs.K, jnp.float32)
+    T = jnp.asarray(obs.T_c2w, jnp.float32)
+    if depth.ndim != 3 or K.shape != (depth.shape[0], 3, 3) or T.shape != (depth.shape[0], 4, 4):
+        raise ValueError(f"{caller}: obs.depth must be [V, H, W] with obs.K [V, 3, 3] and "
+                         f"obs.T_c2w [V, 4, 4] (one slot; vmap for a batch); got "
+                         f"{depth.shape}, {K.shape}, {T.shape}")
+    return depth, K, T

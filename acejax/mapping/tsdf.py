@@ -20,7 +20,7 @@ import jax
 import jax.numpy as jnp
 
 from acejax.mapping.connectivity import flood_fill
-from acejax.mapping.projection import project_block, window_start
+from acejax.mapping.projection import as_views, project_block, window_start
 from acejax.mapping.state import TSDF_SCALE, MapSpec, MapState
 
 FREE, OCCUPIED, UNKNOWN = 0, 1, 2  # voxel classes of Eq. 1
@@ -135,14 +135,7 @@ def integrate(map_: MapState, obs) -> MapState:
     explored, and the island is the 4-connected component of free cells (explored ∧ ¬obstacle,
     plus the agent's cell, where the agent stands) that contains the agent.
     """
-    depth = jnp.asarray(obs.depth, jnp.float32)
-    K = jnp.asarray(obs.K, jnp.float32)
-    T = jnp.asarray(obs.T_c2w, jnp.float32)
-    if depth.ndim != 3 or K.shape != (depth.shape[0], 3, 3) or T.shape != (depth.shape[0], 4, 4):
-        raise ValueError(f"integrate: obs.depth must be [V, H, W] with K [V, 3, 3] and T_c2w "
-                         f"[V, 4, 4] (one slot; vmap for a batch); got {depth.shape}, {K.shape}, "
-                         f"{T.shape}")
-
+    depth, K, T = as_views(obs, "integrate")
     views = _measurements(map_.spec, map_.origin, depth, K, T)
 
     def body(carry, view):

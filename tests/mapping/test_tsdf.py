@@ -134,3 +134,16 @@ def test_weights_saturate_at_max_weight():
     for _ in range(5):
         m = integrate_j(m, obs)
     assert np.asarray(m.weight).max() == 3
+
+
+def test_malformed_views_are_rejected_by_name():
+    from acejax.mapping.coverage import coverage
+    from acejax.mapping.tsdf import integrate
+
+    m = init_map(ROOM_BOUNDS, SMALL)
+    bad = views((np.zeros((2, 8, 8), np.float32), np.zeros((2, 3, 3), np.float32),
+                 np.zeros((3, 4, 4), np.float32)))
+    with pytest.raises(ValueError, match="integrate: obs.depth"):
+        integrate(m, bad)
+    with pytest.raises(ValueError, match="coverage: obs.depth"):
+        coverage(m, bad)
