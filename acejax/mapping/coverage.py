@@ -45,6 +45,7 @@ def _seen(spec: MapSpec, origin: jax.Array, range_m, depth, K, T_c2w):
         return start, jnp.where(in_image & (d2 <= range_m * range_m), pixel, -1)
 
     start, pixel = jax.lax.map(pixels, (K, T_c2w))
+    # (a vmapped gather here; in a loop over views, as the TSDF's, measured 1.5× slower)
     d = jax.vmap(lambda im, px: im.reshape(-1)[jnp.maximum(px, 0)])(depth, pixel)
 
     def seen(view, px, dv):

@@ -78,7 +78,9 @@ def _measurements(spec: MapSpec, origin: jax.Array, depth, K, T_c2w):
         return start, jnp.where(in_image & (d2 <= rng * rng), pixel, -1)
 
     start, pixel = jax.lax.map(pixels, (K, T_c2w))
-    d = jax.vmap(lambda im, px: im.reshape(-1)[jnp.maximum(px, 0)])(depth, pixel)
+    # per view in a loop: operand and indices share the slot-major layout (a vmapped gather
+    # over views transposed the indices first: twice the CPU time)
+    d = jax.lax.map(lambda a: a[0].reshape(-1)[jnp.maximum(a[1], 0)], (depth, pixel))
 
     def measure(view, px, dv):
         _, (z, _, _, d2) = _view_block(spec, origin, *view, image_hw)
