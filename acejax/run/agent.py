@@ -249,6 +249,8 @@ class SlotAgent:
         else:
             plan, decisive = yield from self._probe_goal(v)
         if plan is not None and (plan.stop or plan.target is not None):
+            # Eq. 17: the executed frontier led to evidence worth stopping for or approaching.
+            plan.decisive = bool(decisive) if self.pending else None
             return plan
         external = plan.external_choice if plan is not None else -1
         r, h, place = yield from self._score_frontiers(v, cfg.baseline != "holistic")
