@@ -20,9 +20,6 @@ per frame, voxels actually updated per frame, coverage samples per frame, fronti
 from __future__ import annotations
 
 import argparse
-import json
-import os
-import tempfile
 import time
 
 import jax
@@ -31,6 +28,7 @@ import numpy as np
 
 from acejax.config import CameraConfig, MapConfig
 from acejax.mapping.state import MapSpec
+from acejax.results import merge_rows, write_json
 
 IMPLS = ("jax", "numpy-reference")
 
@@ -137,30 +135,6 @@ def _run_reference(n_slots, houses, poses, obs, config, warmup, repeats):
     return n_slots * (T - warmup) / seconds
 
 
-def _merge(path: str, rows: list[dict], fresh: bool) -> list[dict]:
-    key = lambda r: (r["impl"], r["device"], r["batch"], r["resolution"])
-    old = []
-    if not fresh and os.path.exists(path):
-        with open(path) as f:
-            old = json.load(f).get("rows", [])
-    new = {key(r) for r in rows}
-    return [r for r in old if key(r) not in new] + rows
-
-
-def _write_json(path: str, payload: dict) -> None:
-    folder = os.path.dirname(os.path.abspath(path))
-    os.makedirs(folder, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".bench_mapping.", suffix=".json")
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(payload, f, indent=1)
-            f.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
-
-
 def _plan(args) -> list[tuple[int, int]]:
     """(batch, resolution) pairs, grid first, then the extra rows."""
     pairs = [(B, res) for res in args.resolution for B in args.batch]
@@ -226,6 +200,6 @@ def main(args: argparse.Namespace) -> int:
             upd_s = f"{upd:>13.0f}" if upd is not None else f"{'':>13}"
             print(f"{impl:<16} {B:>6} {res:>5} {fps:>10.1f} {fps * args.views:>10.1f} "
                   f"{spec.bytes_per_slot() / 1e6:>8.2f} {upd_s}", flush=True)
-    _write_json(args.out, {"rows": _merge(args.out, rows, args.fresh)})
+    write_json(args.out, {"rows": merge_rows(args.out, rows, ("impl", "device", "batch", "resolution"), args.fresh)})
     print(f"wrote {args.out}")
     return 0

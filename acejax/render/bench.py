@@ -10,12 +10,10 @@ renders B·V frames per call. Timings are wall-clock medians after a compiling w
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import statistics
 import sys
-import tempfile
 import time
 
 import jax
@@ -23,6 +21,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from acejax.render import camera
+from acejax.results import merge_rows, write_json
 
 IMPLS = ("jax-box", "jax-box-brute", "warp-mesh")
 
@@ -106,30 +105,6 @@ def _renderers(impls, house):
     return out
 
 
-def _merge(path: str, rows: list[dict], fresh: bool) -> list[dict]:
-    key = lambda r: (r["impl"], r["device"], r["batch"], r["resolution"], r.get("views", 1))
-    old = []
-    if not fresh and os.path.exists(path):
-        with open(path) as f:
-            old = json.load(f).get("rows", [])
-    new = {key(r) for r in rows}
-    return [r for r in old if key(r) not in new] + rows
-
-
-def _write_json(path: str, payload: dict) -> None:
-    folder = os.path.dirname(os.path.abspath(path))
-    os.makedirs(folder, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".bench_render.", suffix=".json")
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(payload, f, indent=1)
-            f.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
-
-
 def main(args: argparse.Namespace) -> int:
     from acejax.world.house import generate_house
 
@@ -163,6 +138,6 @@ def main(args: argparse.Namespace) -> int:
                 rows.append(row)
                 print(f"{impl:<14} {B:>6} {res:>5} {frames:>11.1f} {frames * res * res / 1e6:>9.2f}",
                       flush=True)
-    _write_json(args.out, {"rows": _merge(args.out, rows, args.fresh)})
+    write_json(args.out, {"rows": merge_rows(args.out, rows, ("impl", "device", "batch", "resolution", "views"), args.fresh)})
     print(f"wrote {args.out}")
     return 0
