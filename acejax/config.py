@@ -74,6 +74,10 @@ class ACEConfig:
     hlp: bool = True  # history-aware low-progress penalty, Eq. 26-30
     bbox: bool = False  # "ACE w. bbox": bbox localisation instead of evidential visual points
     baseline: str = "ace"  # "ace" | "holistic" (Baseline-1) | "separated" (Baseline-2)
+    # Execution of a frontier decision (Algorithm 1 line 23): walk on to the chosen frontier
+    # while it persists and decide again on arrival (3D-Mem's protocol, which ACE builds on);
+    # False re-decides at every step.
+    commit_frontier: bool = True
 
     def __post_init__(self) -> None:
         _check(self.alpha >= 0, "alpha", self.alpha, "must be >= 0")
@@ -141,7 +145,9 @@ class MapConfig:
     integration_range_m: float = 1.7
     body_band_m: tuple[float, float] = (0.2, 1.6)  # obstacle band above the floor
     max_frontiers: int = 16
-    min_frontier_cells: int = 10
+    # A frontier through a doorway is about as wide as the door (0.7-1.2 m in our houses, minus
+    # the jambs): 10 cells dropped every 0.9 m doorway and left rooms behind doors unexplorable.
+    min_frontier_cells: int = 5
     max_frontier_span_deg: float = 150.0
     reveal_distance_m: float = 3.5
     # TSDF truncation (voxels; 5 as in the TSDF fusion 3D-Mem builds on) and weight cap.

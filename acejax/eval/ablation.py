@@ -316,7 +316,7 @@ def _backend_table(t: dict) -> Backend:
 def vlm_row(backend: Backend, model_name: str, records: list[dict], task: str, prices,
             seed: int = 0) -> dict:
     """One Table 7 row: metric and SPL with CIs, price, tokens and cost of paid requests."""
-    from acejax.run.instrument import record_sources, record_tokens
+    from acejax.run.accounting import record_sources, record_tokens
     m1, m2 = TASK_METRICS[task]
     recs = [r for r in records if r["task"] == task]
     row = {"vlm": backend.label, "model": model_name, "priced_as": backend.price_model or model_name,

@@ -22,9 +22,9 @@ subtasks). Statistics are episode-level: bootstrap intervals resample whole epis
   Wilcoxon signed-rank test (zero differences dropped) and matched-pairs rank-biserial
   correlation r = (W⁺ − W⁻) / (W⁺ + W⁻).
 
-Recorded fields used: ``decisions[i]`` {step, subtask, pos, chosen, frontiers, r} and, from
-``acejax.run.instrument``, ``end_pos`` and ``evidence``; per unit ``steps``, ``stop`` and
-``funnel``. Records of a plain run lack the instrumented fields; then p_e is the next decision's
+Recorded fields used: ``decisions[i]`` {step, subtask, pos, chosen, frontiers, r, end_pos,
+evidence}; per unit ``steps``, ``stop`` and ``funnel`` (see acejax.run.driver). Records written
+before the driver kept ``end_pos``/``evidence``/``stop`` lack them; then p_e is the next decision's
 position when it follows at the next step (else the move is unknown), "low-yield" is the proxy
 "the next step was another frontier decision", and a unit committed when it ended before the
 budget without a frontier move at its last step. Results say which source they used.

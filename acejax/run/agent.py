@@ -20,6 +20,15 @@ Probing per configuration (ACEConfig switches; paper §IV-A and §V-E):
 - no DP and Baseline-2: a sufficiency check (goal tasks then approach the matching detected
   object); Baseline-1: one holistic choice among snapshots and frontiers.
 
+A frontier decision is executed until it is done (Algorithm 1 line 23: the frontier-guided
+action): the agent keeps walking to the chosen frontier's navigable target while that frontier
+persists (a frontier of the new map lies within ``COMMIT_MATCH_M`` of its centroid), and decides
+again once it arrives, cannot move, the frontier is revealed away, or probing finds evidence.
+Centroid and target stay those of the decision: re-targeting to the updated frontier each step
+lets the target jump across a wall and the agent chase it around the house. Only then is the
+decision closed with its Eq. 17 feedback (evidence seen at any step of it) and H_t's end
+position (Eq. 25). ``ACEConfig.commit_frontier = False`` decides at every step instead.
+
 Agent state between steps is plain data (:meth:`to_json` / :meth:`from_json`) so a run can be
 checkpointed between any two steps.
 """
@@ -48,6 +57,8 @@ EXPLORE, APPROACH_OBJECT, APPROACH_POINT, DONE = "explore", "approach_object", "
 MAX_OBJECT_CANDIDATES = 16
 APPROACH_RADIUS_M = 0.8  # stop this close to a located target (success needs ≤ 1.0 m)
 VERIFY_FAN_DEG = 45.0  # close-range views: facing the target and ± this
+COMMIT_MATCH_M = 1.0  # the executed frontier persists while one of the new map is this close
+ARRIVED_M = 1e-3  # geodesic metres left at which a target counts as reached
 
 
 @dataclass
@@ -56,12 +67,14 @@ class SlotView:
 
     step: decision step t of the current (sub)task; pose [3] (x, y, yaw).
     view_keys: the V panorama views as render keys; depth [V, H, W], K [3, 3], T_c2w [V, 4, 4].
-    frontier_*: [M] rows, valid mask; need_place [M]: keys new to R_t (ℓ needed).
+    frontier_*: [M] rows: valid mask, centroid [M, 2] (m); need_place [M]: keys new to R_t
+    (ℓ needed).
     snapshots: (render key, object rows it represents) per valid snapshot, oldest first;
     new_snapshot [n]: the snapshot's view was taken at this step.
     objects: valid [L], label names [L] (None where invalid), position [L, 3], confidence [L].
     detected: categories detected in this step's views.
-    remaining_m: geodesic distance left to the current approach target (inf: none/unreachable).
+    remaining_m: geodesic metres left to the last navigation target (inf: none/unreachable).
+    walked_m: metres the last navigation moved.
     """
 
     step: int
@@ -81,6 +94,7 @@ class SlotView:
     object_confidence: np.ndarray
     detected: list
     remaining_m: float
+    walked_m: float
 
 
 @dataclass
@@ -89,7 +103,9 @@ class StepPlan:
 
     stop: end the (sub)task here (answer: the EQA answer).
     target: (x, y) to approach instead of exploring (None: explore a frontier).
-    decisive: feedback for the pending frontier key (Eq. 17); None when no decision pends.
+    follow: (x, y) of the executed frontier decision, which goes on this step (no new one).
+    decisive: the Eq. 17 feedback of the frontier decision that closes at this step; None while
+        it goes on or when none pends.
     r, h, place: frontier inputs [M] for the device's decision (place: PLACE_TYPES index, -1).
     external_choice: Baseline-1's frontier pick (-1 none).
     """
@@ -97,11 +113,26 @@ class StepPlan:
     stop: bool = False
     answer: str = ""
     target: tuple[float, float] | None = None
+    follow: tuple[float, float] | None = None
     decisive: bool | None = None
     r: np.ndarray | None = None
     h: np.ndarray | None = None
     place: np.ndarray | None = None
     external_choice: int = -1
+
+
+def proposal_uv(value: dict) -> tuple[float, float] | None:
+    """Normalised image point (u, v) of a visual-point or bbox reply (Eq. 11-12), or None
+    when it proposes nothing."""
+    if "bbox" in value:
+        if not value["found"] or value.get("bbox") is None:
+            return None
+        x0, y0, x1, y1 = value["bbox"]
+        return ((x0 + x1) / 2.0, (y0 + y1) / 2.0)
+    if not value["found"] or value.get("cell") is None or value.get("point") is None:
+        return None
+    u, v = cell_point_to_image(value["cell"], value["point"][0], value["point"][1])
+    return (float(u), float(v))
 
 
 def _goal_task(goal, scene: str, camera: CameraConfig) -> Task:
@@ -135,7 +166,9 @@ class SlotAgent:
         self.locked: int | None = None  # object-memory row of a locked object
         self.proposal: dict | None = None  # visual point proposal (view key, image point)
         self.rejected: list[int] = []  # object rows rejected by verification
-        self.pending = False  # a frontier decision awaits its Eq. 17 feedback
+        self.pending = False  # a frontier decision is open (awaits its Eq. 17 feedback)
+        self.commit: list[float] | None = None  # executed frontier: centroid x, y, target x, y
+        self.evidence_seen = False  # decisive evidence at some step of the open decision
         self.answer = ""
         self.stuck = 0
         self.outcomes: list[dict] = []  # finished subtasks (goal) or the answer (EQA)
@@ -145,16 +178,53 @@ class SlotAgent:
     def to_json(self) -> dict:
         return {"job": self.job.job_id, "subtask": self.subtask, "phase": self.phase,
                 "target": self.target, "locked": self.locked, "proposal": self.proposal,
-                "rejected": self.rejected, "pending": self.pending, "answer": self.answer,
+                "rejected": self.rejected, "pending": self.pending, "commit": self.commit,
+                "evidence_seen": self.evidence_seen, "answer": self.answer,
                 "stuck": self.stuck, "outcomes": self.outcomes}
 
     @classmethod
     def from_json(cls, d: dict, job: Job, config: ACEConfig, camera: CameraConfig) -> "SlotAgent":
         a = cls(job, config, camera)
         for k in ("subtask", "phase", "target", "locked", "proposal", "rejected", "pending",
-                  "answer", "stuck", "outcomes"):
+                  "commit", "evidence_seen", "answer", "stuck", "outcomes"):
             setattr(a, k, d[k])
         return a
+
+    # ------------------------------------------------------------------ decisions
+
+    def begin_decision(self, centroid, target) -> None:
+        """The device chose a frontier (centroid [2] and navigable target [2], m): the
+        decision opens (c⋆ is set)."""
+        self.pending, self.evidence_seen = True, False
+        self.commit = ([float(centroid[0]), float(centroid[1]), float(target[0]), float(target[1])]
+                       if self.config.commit_frontier else None)
+
+    def _close_decision(self) -> bool:
+        """Eq. 17's feedback for the open decision, which closes now."""
+        decisive = self.evidence_seen
+        self.pending, self.commit, self.evidence_seen = False, None, False
+        return decisive
+
+    def next_subtask(self) -> None:
+        """GOAT: the next goal starts where this one stopped; memories persist on the device,
+        the probing state and the open decision belong to the old goal."""
+        self.subtask += 1
+        self.phase, self.target, self.locked, self.proposal, self.rejected = EXPLORE, None, None, None, []
+        self.pending, self.commit, self.evidence_seen = False, None, False
+
+    def _follow(self, v: SlotView) -> tuple[float, float] | None:
+        """The executed frontier's navigable target if its decision goes on, else None (it
+        ends: arrived, could not move, or no frontier of the new map lies within
+        COMMIT_MATCH_M of it — revealed, merged or split away)."""
+        c, self.commit = self.commit, None
+        if c is None or not self.pending or v.remaining_m <= ARRIVED_M or v.walked_m <= 0:
+            return None
+        valid = np.asarray(v.frontier_valid, bool)
+        d = np.linalg.norm(v.frontier_centroid - np.asarray(c[:2], np.float32), axis=1)
+        if not np.any(valid & (d <= COMMIT_MATCH_M)):
+            return None
+        self.commit = c
+        return c[2], c[3]
 
     # ------------------------------------------------------------------ helpers
 
@@ -219,6 +289,7 @@ class SlotAgent:
 
     def _approach(self, target_xyz, phase: str) -> StepPlan:
         self.phase, self.target, self.stuck = phase, [float(t) for t in target_xyz], 0
+        self.commit = None
         return StepPlan(target=(self.target[0], self.target[1]))
 
     def _stop(self, answer: str = "") -> StepPlan:
@@ -239,22 +310,25 @@ class SlotAgent:
     def think(self, v: SlotView):
         """Generator: yields lists of requests, receives their responses, returns StepPlan."""
         cfg = self.config
+        follow = self._follow(v)
         if self.phase in (APPROACH_OBJECT, APPROACH_POINT):
             plan = yield from self._approach_step(v)
             if plan is not None:
                 return plan
-        decisive = None
         if self.job.answer_oriented:
             plan, decisive = yield from self._probe_answer(v)
         else:
-            plan, decisive = yield from self._probe_goal(v)
+            plan, decisive = yield from self._probe_goal(v, closing=follow is None)
+        self.evidence_seen |= bool(decisive)
         if plan is not None and (plan.stop or plan.target is not None):
             # Eq. 17: the executed frontier led to evidence worth stopping for or approaching.
-            plan.decisive = bool(decisive) if self.pending else None
+            plan.decisive = self._close_decision() if self.pending else None
             return plan
+        if follow is not None:
+            return StepPlan(follow=follow)
         external = plan.external_choice if plan is not None else -1
         r, h, place = yield from self._score_frontiers(v, cfg.baseline != "holistic")
-        return StepPlan(decisive=bool(decisive) if self.pending else None, r=r, h=h,
+        return StepPlan(decisive=self._close_decision() if self.pending else None, r=r, h=h,
                         place=place, external_choice=external)
 
     # answer-oriented (EQA) -------------------------------------------------
@@ -307,7 +381,9 @@ class SlotAgent:
 
     # goal-oriented (OVON, GOAT) --------------------------------------------
 
-    def _probe_goal(self, v: SlotView):
+    def _probe_goal(self, v: SlotView, closing: bool):
+        """Goal evidence probing; ``closing``: the open decision ends at this step, so its
+        Eq. 17 feedback is asked for."""
         cfg, task = self.config, self.task
         if cfg.baseline == "holistic":
             snaps = self._snapshot_images(v)
@@ -330,7 +406,7 @@ class SlotAgent:
                 if row is not None:
                     self.locked = row
                     return self._approach(v.object_position[row], APPROACH_OBJECT), True
-            return None, (yield from self._frontier_feedback(v))
+            return None, (yield from self._frontier_feedback(v, closing))
         # EVPLV: Eq. 9 object-snapshot selection over O_t and S_t.
         rows = [int(i) for i in np.flatnonzero(v.object_valid) if int(i) not in self.rejected]
         rows = sorted(rows, key=lambda i: -float(v.object_confidence[i]))[:MAX_OBJECT_CANDIDATES]
@@ -349,7 +425,7 @@ class SlotAgent:
         else:
             resps = yield [VisualPointRequest(task, view=self._image(k)) for k in views]
         for j, resp in enumerate(resps):
-            uv = self._proposal_uv(resp.value)
+            uv = proposal_uv(resp.value)
             if uv is None:
                 continue
             world = self._backproject(v, j, uv)
@@ -357,19 +433,7 @@ class SlotAgent:
                 continue
             self.proposal = {"view": views[j].encode(), "uv": [float(uv[0]), float(uv[1])]}
             return self._approach(world, APPROACH_POINT), True
-        return None, (yield from self._frontier_feedback(v))
-
-    @staticmethod
-    def _proposal_uv(value: dict):
-        if "bbox" in value:
-            if not value["found"] or value.get("bbox") is None:
-                return None
-            x0, y0, x1, y1 = value["bbox"]
-            return ((x0 + x1) / 2.0, (y0 + y1) / 2.0)
-        if not value["found"] or value.get("cell") is None or value.get("point") is None:
-            return None
-        u, v = cell_point_to_image(value["cell"], value["point"][0], value["point"][1])
-        return (float(u), float(v))
+        return None, (yield from self._frontier_feedback(v, closing))
 
     def _backproject(self, v: SlotView, view: int, uv) -> np.ndarray | None:
         """Eq. 12-13 at the depth of view ``view``; None where the pixel has no depth."""
@@ -381,9 +445,10 @@ class SlotAgent:
         p = backproject(np.float32(u), np.float32(vv), np.float32(d), v.K, v.T_c2w[view])
         return np.asarray(p, np.float64)
 
-    def _frontier_feedback(self, v: SlotView):
-        """Eq. 17 for goal tasks: did the executed frontier reveal target-related evidence."""
-        if not self.pending:
+    def _frontier_feedback(self, v: SlotView, closing: bool):
+        """Eq. 17 for goal tasks: did the executed frontier reveal target-related evidence
+        (asked once, when its decision closes)."""
+        if not (self.pending and closing):
             return None
         (resp,) = yield [FrontierEvidenceRequest(self.task, views=tuple(self._view_images(v)),
                                                  detected=tuple(sorted(set(v.detected))))]

@@ -61,31 +61,58 @@ def _target_sources(reachable: jax.Array, origin_xy: jax.Array, cell_m: float,
     return jnp.where(jnp.any(near), near, nearest)
 
 
-@partial(jax.jit, static_argnames=("cell_m", "step_length_m"))
-def navigate(reachable: jax.Array, scene_idx: jax.Array, origin_xy: jax.Array, pose: jax.Array,
-             target_xy: jax.Array, radius_m: jax.Array, active: jax.Array, cell_m: float,
-             step_length_m: float):
-    """Move each active slot along the ground-truth shortest path towards its target.
+@partial(jax.jit, static_argnames=("cell_m",))
+def target_fields(reachable: jax.Array, scene_idx: jax.Array, origin_xy: jax.Array,
+                  pose: jax.Array, target_xy: jax.Array, radius_m: jax.Array, cell_m: float):
+    """Geodesic fields f32 [n, nx, ny] (m) to each row's target: the reachable cells within
+    ``radius_m`` [n] of ``target_xy`` [n, 2] on scene ``scene_idx`` [n]. Exact wherever a walk
+    from ``pose`` [n, 3] towards the target reads them (``distance_field(exact_at=...)``) —
+    also from any later pose on that walk, so a slot keeps its field while its target stays."""
+    def one(s, origin, p, target, radius):
+        free = reachable[s]
+        cell = jnp.floor((p[:2] - origin) / cell_m).astype(jnp.int32)
+        return distance_field(free, _target_sources(free, origin, cell_m, target, radius), cell_m,
+                              exact_at=cell)
 
-    reachable bool [S, nx, ny]; scene_idx i32 [B]; origin_xy f32 [B, 2] map grid origins;
-    pose f32 [B, 3]; target_xy f32 [B, 2]; radius_m f32 [B] (arrive within this distance of the
-    target); active bool [B]. Returns (pose' [B, 3], walked m [B], remaining m [B]: geodesic
-    distance still to go after the move, +inf when the target is unreachable).
-    """
+    return jax.vmap(one)(scene_idx, origin_xy, pose, target_xy, radius_m)
+
+
+@jax.jit
+def put_rows(fields: jax.Array, rows: jax.Array, new: jax.Array) -> jax.Array:
+    """``fields`` [B, ...] with rows ``rows`` [n] replaced by ``new`` [n, ...] (a repeated row
+    index must carry the same value)."""
+    return fields.at[rows].set(new)
+
+
+@partial(jax.jit, static_argnames=("cell_m", "step_length_m"))
+def walk_fields(fields: jax.Array, origin_xy: jax.Array, pose: jax.Array, active: jax.Array,
+                cell_m: float, step_length_m: float):
+    """Move each active slot down its field f32 [B, nx, ny] (:func:`target_fields`) by at most
+    ``step_length_m`` of shortest path. origin_xy f32 [B, 2] map grid origins; pose f32 [B, 3];
+    active bool [B]. Returns (pose' [B, 3], walked m [B], remaining m [B]: geodesic distance
+    still to go after the move, +inf when the target is unreachable)."""
     moves = max_moves_for(step_length_m, cell_m)
 
-    def one(s, origin, p, target, radius, on):
-        free = reachable[s]
-        field = distance_field(free, _target_sources(free, origin, cell_m, target, radius), cell_m)
+    def one(field, origin, p, on):
         cell = jnp.floor((p[:2] - origin) / cell_m).astype(jnp.int32)
         end, walked = walk(field, cell, cell_m, jnp.float32(step_length_m), moves)
         moved = on & (walked > 0)
         xy = jnp.where(moved, origin + (end.astype(jnp.float32) + 0.5) * cell_m, p[:2])
         yaw = heading(p[:2], xy, p[2])
-        remaining = field[jnp.where(moved, end, cell)[0], jnp.where(moved, end, cell)[1]]
-        return jnp.concatenate([xy, yaw[None]]), jnp.where(moved, walked, 0.0), remaining
+        at = jnp.where(moved, end, cell)
+        return jnp.concatenate([xy, yaw[None]]), jnp.where(moved, walked, 0.0), field[at[0], at[1]]
 
-    return jax.vmap(one)(scene_idx, origin_xy, pose, target_xy, radius_m, active)
+    return jax.vmap(one)(fields, origin_xy, pose, active)
+
+
+def navigate(reachable: jax.Array, scene_idx: jax.Array, origin_xy: jax.Array, pose: jax.Array,
+             target_xy: jax.Array, radius_m: jax.Array, active: jax.Array, cell_m: float,
+             step_length_m: float):
+    """Move each active slot along the ground-truth shortest path towards its target: the
+    fields of :func:`target_fields`, then :func:`walk_fields` (same arguments as theirs, B
+    rows). The driver keeps fields between steps instead and recomputes only new targets."""
+    fields = target_fields(reachable, scene_idx, origin_xy, pose, target_xy, radius_m, cell_m)
+    return walk_fields(fields, origin_xy, pose, active, cell_m, step_length_m)
 
 
 @partial(jax.jit, static_argnames=("cell_m",))
@@ -119,10 +146,11 @@ def remember(labels: DetectorScene, objects: ObjectMemory, snapshots: SnapshotMe
 
 
 @jax.jit
-def refill(old, fresh_values, fresh: jax.Array):
-    """Slots where ``fresh`` [B] is True take ``fresh_values`` (a state pytree of the same
-    structure, leaves with a leading B); the others keep ``old`` (continuous batching)."""
-    def pick(new, cur):
-        return jnp.where(fresh.reshape((-1,) + (1,) * (cur.ndim - 1)), new, cur)
+def select(mask: jax.Array, new, old):
+    """Per slot, ``new`` where ``mask`` [B] is True, else ``old`` (pytrees of one structure,
+    leaves with a leading B): continuous batching's refill, and state updates that apply to
+    some slots of a step only."""
+    def pick(n, o):
+        return jnp.where(mask.reshape((-1,) + (1,) * (o.ndim - 1)), n, o)
 
-    return jax.tree_util.tree_map(pick, fresh_values, old)
+    return jax.tree_util.tree_map(pick, new, old)

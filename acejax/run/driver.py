@@ -4,16 +4,24 @@ One decision step for all running slots (paper Algorithm 1, batched):
 
     device  observe    render V views, TSDF/2-D maps, coverage C_t, frontiers with κ
     device  remember   detect, object memory O_t, snapshot memory S_t; keys needing ℓ
-    host    think      each slot's agent: evidence probing, then r/h/ℓ of its frontiers,
-                       in VLM rounds shared by all slots (one queue call per round)
-    device  decide     Eq. 17 for the pending key, then Eq. 15-31 and the argmax
+    host    think      each slot's agent: evidence probing, then (when its last frontier
+                       decision is done) r/h/ℓ of its frontiers, in VLM rounds shared by all
+                       slots (one queue call per round)
+    device  decide     Eq. 17 for the decisions that closed, then Eq. 15-31 and the argmax
+                       for the slots deciding anew
     device  navigate   along the ground-truth shortest path, ≤ step length
     host    finish     metrics of stopped (sub)tasks, records, refill freed slots
 
 The host boundary is crossed with numpy arrays once per phase. A slot that finishes takes the
-next job at once (``refill``); idle slots at the end compute but are masked. Every finished
+next job at once (``device.select`` on the freed slots); idle slots at the end compute but are masked. Every finished
 job is appended to ``episodes.jsonl``; device and host state are checkpointed every N steps,
 and a resumed run skips the jobs already recorded, so no job is lost or repeated.
+
+Records carry what the analyses need (acejax.run.accounting): per episode how each request was
+answered and the tokens paid; per answer or subtask the stop reason ("commit": the agent
+stopped on its own evidence, "budget", "no_frontier") and the probing funnel; per frontier
+decision its inputs and scores, ``end_pos`` (H_t's p_e, Eq. 25), ``evidence`` (its Eq. 17
+feedback; None when the (sub)task ended while it was open) and ``steps`` it lasted.
 """
 
 from __future__ import annotations
@@ -40,7 +48,8 @@ from acejax.policy.decision import (FrontierInputs, decide_batch, new_state,
                                     place_type_requests_batch, record_outcome_batch, reset_slots)
 from acejax.policy.params import ACEParams
 from acejax.run import device
-from acejax.run.agent import APPROACH_RADIUS_M, EXPLORE, SlotAgent, SlotView, StepPlan
+from acejax.run.accounting import JobAccount
+from acejax.run.agent import APPROACH_POINT, APPROACH_RADIUS_M, DONE, SlotAgent, SlotView, StepPlan
 from acejax.run.bank import SceneBank
 from acejax.run.checkpoint import Checkpoints
 from acejax.run.jobs import Job
@@ -81,21 +90,24 @@ class _Slot:
     agent: SlotAgent
     t: int = 0  # decision step of the current (sub)task
     path_m: float = 0.0  # walked in the current (sub)task
-    walked_last: float = 0.0  # walked by the last navigate (closes the pending decision)
-    remaining: float = math.inf
+    walked_last: float = 0.0  # walked by the last navigate
+    decision_m: float = 0.0  # walked executing the open frontier decision (H_t, Eq. 25)
+    remaining: float = math.inf  # geodesic metres left to the last navigation target
     start_xy: list = field(default_factory=list)  # where the current (sub)task started
     trajectory: list = field(default_factory=list)
     decisions: list = field(default_factory=list)
-    vlm: dict = field(default_factory=dict)
+    account: JobAccount | None = None
     shortest_m: float | None = None
     field: np.ndarray | None = None  # geodesic metres to the (sub)task's goal view points
 
     def to_json(self) -> dict:
         return {"job": self.job.job_id, "agent": self.agent.to_json(), "t": self.t,
                 "path_m": self.path_m, "walked_last": self.walked_last,
+                "decision_m": self.decision_m,
                 "remaining": None if not math.isfinite(self.remaining) else self.remaining,
                 "start_xy": self.start_xy, "trajectory": self.trajectory,
-                "decisions": self.decisions, "vlm": self.vlm, "shortest_m": self.shortest_m}
+                "decisions": self.decisions, "account": self.account.to_json(),
+                "shortest_m": self.shortest_m}
 
 
 def _r(x, nd: int = 5):
@@ -133,6 +145,11 @@ class Evaluator:
         self.global_step = 0
         self.done_ids: set[str] = set()
         self.state = self._blank_state([0] * self.B, [0] * self.B)
+        # Navigation fields per slot, kept while the slot's target (x, y, radius, scene) stays:
+        # a decision is walked over several steps, and a field costs more than the walk.
+        nx, ny = self.bank.reachable.shape[1:]
+        self._nav_fields = jnp.full((self.B, nx, ny), jnp.inf, jnp.float32)
+        self._nav_key = np.full((self.B, 4), np.nan)
         self._t0 = time.time()
         self._steps_timed = 0
 
@@ -170,6 +187,7 @@ class Evaluator:
         config_idx = [0] * self.B
         pose = np.asarray(self.state.pose).copy()
         for b in free:
+            self._nav_key[b] = np.nan  # a field is exact only along the walk it was made for
             job = self._next_job()
             if job is None:
                 self.slots[b] = None
@@ -178,7 +196,8 @@ class Evaluator:
             xy = scene.snap(job.start_xy)
             agent = SlotAgent(job, self.configs[job.config_index], self.sim.camera)
             self.slots[b] = _Slot(job, agent, start_xy=[float(xy[0]), float(xy[1])],
-                                  trajectory=[[_r(float(xy[0]), 3), _r(float(xy[1]), 3)]])
+                                  trajectory=[[_r(float(xy[0]), 3), _r(float(xy[1]), 3)]],
+                                  account=JobAccount(job.task))
             fresh[b] = True
             scene_idx[b] = self._scene_of(job)
             config_idx[b] = job.config_index
@@ -189,7 +208,7 @@ class Evaluator:
         blank = SlotsState(pose=jnp.asarray(pose, jnp.float32), scene=blank.scene,
                            maps=blank.maps, status=blank.status, history=blank.history,
                            objects=blank.objects, snapshots=blank.snapshots, params=blank.params)
-        self.state = device.refill(self.state, blank, jnp.asarray(fresh))
+        self.state = device.select(jnp.asarray(fresh), blank, self.state)
         for b in np.flatnonzero(fresh):
             self._start_subtask(int(b))
 
@@ -245,11 +264,8 @@ class Evaluator:
                 n = len(asks[b])
                 mine = resps[k:k + n]
                 k += n
-                vlm = self.slots[b].vlm
                 for resp in mine:
-                    vlm[resp.kind] = vlm.get(resp.kind, 0) + 1
-                    if not resp.reliable:
-                        vlm["fallbacks"] = vlm.get("fallbacks", 0) + 1
+                    self.slots[b].account.count(resp)
                 advance(b, mine)
         return results
 
@@ -291,7 +307,7 @@ class Evaluator:
                 frontier_valid=valid[b], frontier_centroid=centroid[b], need_place=need[b],
                 snapshots=snaps, new_snapshot=new, object_valid=o_valid[b], object_label=labels,
                 object_position=o_pos[b], object_confidence=o_conf[b], detected=detected,
-                remaining_m=slot.remaining)
+                remaining_m=slot.remaining, walked_m=slot.walked_last)
         return out
 
     def step(self) -> None:
@@ -310,16 +326,25 @@ class Evaluator:
         self.state = st = SlotsState(st.pose, st.scene, maps, st.status, st.history, objects,
                                      snapshots, st.params)
         views = self._views(obs, fr, need_place, active)
+        for b in active:
+            self.slots[b].account.new_step()
         plans: dict[int, StepPlan] = self._run_rounds(
             {b: self.slots[b].agent.think(views[b]) for b in active})
 
-        # Algorithm 1 lines 10-13 (Eq. 17) and 14-22 (Eq. 15-31), all slots at once.
+        # Algorithm 1 lines 10-13 (Eq. 17) for the decisions that closed at this step.
         B = self.B
-        pending = np.array([bool(s and s.agent.pending) for s in self.slots])
-        decisive = np.array([bool(plans[b].decisive) if b in plans else False for b in range(B)])
-        walked = np.array([s.walked_last if s else 0.0 for s in self.slots], np.float32)
-        status, history = record_outcome_batch(st.status, st.history, st.pose[:, :2],
-                                               jnp.asarray(walked), jnp.asarray(decisive & pending))
+        closing = np.array([b in plans and plans[b].decisive is not None for b in range(B)])
+        decisive = np.array([bool(plans[b].decisive) if closing[b] else False for b in range(B)])
+        decision_m = np.array([s.decision_m if s else 0.0 for s in self.slots], np.float32)
+        closed = record_outcome_batch(st.status, st.history, st.pose[:, :2],
+                                      jnp.asarray(decision_m), jnp.asarray(decisive))
+        status, history = device.select(jnp.asarray(closing), closed, (st.status, st.history))
+        pose_np = np.asarray(st.pose)
+        for b in np.flatnonzero(closing):
+            self._close_decision(self.slots[b], pose_np[b], bool(decisive[b]) or plans[b].stop
+                                 or plans[b].target is not None)
+
+        # Lines 14-22 (Eq. 15-31) for the slots that explore and have no decision going on.
         explore = np.zeros(B, bool)
         M = fr.valid.shape[1]
         r, h = np.zeros((B, M), np.float32), np.zeros((B, M), np.float32)
@@ -327,16 +352,17 @@ class Evaluator:
         ext = np.full(B, -1, np.int32)
         for b in active:
             p = plans[b]
-            self.slots[b].agent.pending = False
-            if not p.stop and p.target is None:
+            if not p.stop and p.target is None and p.follow is None:
                 explore[b] = True
                 r[b], h[b], place[b], ext[b] = p.r, p.h, p.place, p.external_choice
         inputs = FrontierInputs(valid=fr.valid & jnp.asarray(explore)[:, None],
                                 centroid=fr.centroid, direction=fr.direction,
                                 next_pos=fr.target_xy, r=jnp.asarray(r), h=jnp.asarray(h),
                                 place=jnp.asarray(place), kappa=fr.kappa)
-        status, history, dec = decide_batch(st.params, status, history, inputs, st.pose[:, :2], t,
-                                            jnp.asarray(ext))
+        decided = decide_batch(st.params, status, history, inputs, st.pose[:, :2], t,
+                               jnp.asarray(ext))
+        status, history = device.select(jnp.asarray(explore), decided[:2], (status, history))
+        dec = decided[2]
         self.state = st = SlotsState(st.pose, st.scene, st.maps, status, history, st.objects,
                                      st.snapshots, st.params)
 
@@ -344,6 +370,7 @@ class Evaluator:
         chosen = np.asarray(dec.chosen)
         none = np.asarray(dec.none_selectable)
         target_xy = np.asarray(fr.target_xy)
+        centroid = np.asarray(fr.centroid)
         goal = np.zeros((B, 2), np.float32)
         radius = np.zeros(B, np.float32)
         moving = np.zeros(B, bool)
@@ -351,22 +378,25 @@ class Evaluator:
         dec_np = jax.tree_util.tree_map(np.asarray, dec) if self.settings.record_decisions else None
         for b in active:
             slot, p = self.slots[b], plans[b]
+            slot.account.on_plan(p.stop, p.target is not None and slot.agent.phase == APPROACH_POINT)
             if p.stop:
                 stops[b] = p
-                continue
-            if p.target is not None:
+            elif p.target is not None:
                 goal[b], radius[b], moving[b] = p.target, APPROACH_RADIUS_M, True
+            elif p.follow is not None:
+                goal[b], moving[b] = p.follow, True
+                if slot.decisions and slot.agent.pending:
+                    slot.decisions[-1]["steps"] += 1
             elif not none[b]:
                 goal[b], moving[b] = target_xy[b, chosen[b]], True
-                slot.agent.pending = True
-                if dec_np is not None:
-                    slot.decisions.append(self._decision_record(dec_np, b, slot.agent.subtask))
+                slot.agent.begin_decision(centroid[b, chosen[b]], target_xy[b, chosen[b]])
+                slot.decision_m = 0.0
+                rec = self._decision_record(dec_np, b, slot.agent.subtask) if dec_np is not None \
+                    else {"subtask": slot.agent.subtask}
+                slot.decisions.append({**rec, "steps": 1})
             else:
                 stops[b] = StepPlan(stop=True)  # nothing left to explore
-        pose, walked_now, remaining = device.navigate(
-            self.bank.reachable, st.scene, st.maps.origin[:, :2], st.pose, jnp.asarray(goal),
-            jnp.asarray(radius), jnp.asarray(moving), cell_m=self.sim.map.voxel_m,
-            step_length_m=self.sim.step_length_m)
+        pose, walked_now, remaining = self._navigate(goal, radius, moving)
         self.state = SlotsState(pose, st.scene, st.maps, st.status, st.history, st.objects,
                                 st.snapshots, st.params)
         pose_np, walked_np, rem_np = np.asarray(pose), np.asarray(walked_now), np.asarray(remaining)
@@ -374,7 +404,8 @@ class Evaluator:
             slot = self.slots[b]
             slot.walked_last = float(walked_np[b])
             slot.path_m += float(walked_np[b])
-            slot.remaining = float(rem_np[b]) if plans[b].target is not None else math.inf
+            slot.decision_m += float(walked_np[b]) if slot.agent.pending else 0.0
+            slot.remaining = float(rem_np[b]) if moving[b] else math.inf
             if walked_np[b] > 0:
                 slot.trajectory.append([_r(float(pose_np[b, 0]), 3), _r(float(pose_np[b, 1]), 3)])
             slot.t += 1
@@ -384,6 +415,32 @@ class Evaluator:
         self._finish(stops, views)
         self.global_step += 1
         self._steps_timed += 1
+
+    def _navigate(self, goal: np.ndarray, radius: np.ndarray, moving: np.ndarray):
+        """device.navigate with the fields of unchanged targets reused: only slots whose
+        target changed get a new field (gathered into a power-of-two batch, so a run compiles
+        at most log2(B) + 1 sizes). goal f32 [B, 2], radius f32 [B], moving bool [B]."""
+        st, cell_m = self.state, self.sim.map.voxel_m
+        key = np.concatenate([goal, radius[:, None], np.asarray(st.scene)[:, None]], 1)
+        rows = np.flatnonzero(moving & ~np.all(key == self._nav_key, 1))
+        if len(rows):
+            n = 1 << int(math.ceil(math.log2(len(rows))))
+            idx = jnp.asarray(np.concatenate([rows, np.full(n - len(rows), rows[0])]), jnp.int32)
+            new = device.target_fields(self.bank.reachable, st.scene[idx], st.maps.origin[idx, :2],
+                                       st.pose[idx], jnp.asarray(goal)[idx],
+                                       jnp.asarray(radius)[idx], cell_m=cell_m)
+            self._nav_fields = device.put_rows(self._nav_fields, idx, new)
+            self._nav_key[rows] = key[rows]
+        return device.walk_fields(self._nav_fields, st.maps.origin[:, :2], st.pose,
+                                  jnp.asarray(moving), cell_m=cell_m,
+                                  step_length_m=self.sim.step_length_m)
+
+    @staticmethod
+    def _close_decision(slot: _Slot, xy, evidence: bool | None) -> None:
+        """H_t's end of the slot's last frontier decision (Eq. 25) and its Eq. 17 feedback."""
+        if slot.decisions and "end_pos" not in slot.decisions[-1]:
+            slot.decisions[-1]["end_pos"] = [_r(float(xy[0]), 3), _r(float(xy[1]), 3)]
+            slot.decisions[-1]["evidence"] = evidence
 
     def _decision_record(self, d, b: int, subtask: int) -> dict:
         v = np.flatnonzero(d.valid[b])
@@ -409,8 +466,11 @@ class Evaluator:
         answers.update(self._run_rounds(need))
         scores = self._run_rounds({b: self.slots[b].agent.judge(answers[b]) for b in eqa})
         freed, subtask_reset = [], np.zeros(self.B, bool)
+        pose = np.asarray(self.state.pose)
         for b in sorted(stops):
             slot = self.slots[b]
+            if slot.agent.pending:  # the (sub)task ended while a decision was being executed
+                self._close_decision(slot, pose[b], None)
             if slot.job.answer_oriented:
                 self._record(slot, {"prediction": answers[b], "llm_score": scores[b]})
                 freed.append(b)
@@ -419,12 +479,9 @@ class Evaluator:
             if slot.agent.subtask + 1 < len(slot.job.goals):
                 # GOAT: the next subtask starts where this one stopped; memories persist,
                 # R_t and H_t belong to the old goal and are cleared.
-                a = slot.agent
-                a.subtask += 1
-                a.phase, a.target, a.locked, a.proposal, a.rejected = EXPLORE, None, None, None, []
-                a.pending = False
+                slot.agent.next_subtask()
                 xy = np.asarray(self.state.pose)[b, :2]
-                slot.t, slot.path_m, slot.remaining = 0, 0.0, math.inf
+                slot.t, slot.path_m, slot.remaining, slot.decision_m = 0, 0.0, math.inf, 0.0
                 slot.start_xy = [float(xy[0]), float(xy[1])]
                 subtask_reset[b] = True
                 self._start_subtask(b)
@@ -442,6 +499,12 @@ class Evaluator:
         if freed:
             self._fill(freed)
 
+    def _stop_reason(self, slot: _Slot) -> str:
+        if slot.agent.phase == DONE:
+            return "commit"
+        budget = self.settings.budget_eqa if slot.job.answer_oriented else self.settings.budget_goal
+        return "budget" if slot.t >= budget else "no_frontier"
+
     def _subtask_outcome(self, slot: _Slot, b: int) -> dict:
         xy = np.asarray(self.state.pose)[b, :2]
         d = self._field_at(slot, xy)
@@ -451,14 +514,15 @@ class Evaluator:
         spl = float(success) * float(path_efficiency(slot.path_m, shortest)) if shortest is not None else 0.0
         return {"category": g.category, "goal_type": g.goal_type, "success": success,
                 "spl": _r(spl), "distance_m": _r(d, 3), "path_m": _r(slot.path_m, 3),
-                "shortest_m": _r(shortest, 3), "steps": slot.t}
+                "shortest_m": _r(shortest, 3), "steps": slot.t, "stop": self._stop_reason(slot),
+                "funnel": slot.account.take_funnel()}
 
     def _record(self, slot: _Slot, extra: dict) -> None:
         job = slot.job
         rec = {"job_id": job.job_id, "config": job.config_name, "config_index": job.config_index,
                "task": job.task, "episode_id": job.episode_id, "scene": job.scene,
                "trajectory": slot.trajectory, "decisions": slot.decisions,
-               "vlm": dict(sorted(slot.vlm.items()))}
+               **slot.account.record_fields()}
         if job.answer_oriented:
             q = job.question
             score = int(extra["llm_score"])
@@ -468,7 +532,8 @@ class Evaluator:
                         "llm_match": _r(float(llm_match(score))),
                         "llm_match_spl": _r(float(llm_match(score)) * eff),
                         "path_m": _r(slot.path_m, 3), "shortest_m": _r(slot.shortest_m, 3),
-                        "steps": slot.t})
+                        "steps": slot.t, "stop": self._stop_reason(slot),
+                        "funnel": slot.account.take_funnel()})
         else:
             subs = slot.agent.outcomes
             rec.update({"subtasks": subs,
@@ -500,9 +565,10 @@ class Evaluator:
             agent = SlotAgent.from_json(d["agent"], job, self.configs[job.config_index],
                                         self.sim.camera)
             slot = _Slot(job, agent, t=d["t"], path_m=d["path_m"], walked_last=d["walked_last"],
+                         decision_m=d["decision_m"],
                          remaining=math.inf if d["remaining"] is None else d["remaining"],
                          start_xy=d["start_xy"], trajectory=d["trajectory"],
-                         decisions=d["decisions"], vlm=d["vlm"])
+                         decisions=d["decisions"], account=JobAccount.from_json(d["account"]))
             self.slots[b] = slot
             shortest = d["shortest_m"]
             self._start_subtask(b)

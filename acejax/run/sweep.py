@@ -1,8 +1,8 @@
 """Hyperparameter sweeps as one batched run: C configurations × E episodes = C·E jobs.
 
 Hyperparameters and switches are per-slot data (``acejax.policy.params``), so every
-configuration of a sweep runs in the slots of one :class:`~acejax.run.instrument.
-InstrumentedEvaluator`: one compiled program, continuous batching, one ``episodes.jsonl``, one
+configuration of a sweep runs in the slots of one :class:`~acejax.run.driver.Evaluator`: one
+compiled program, continuous batching, one ``episodes.jsonl``, one
 VLM cache. Jobs are ordered episode-major (every configuration of episode 1, then episode 2,
 ...), so configurations of one episode run side by side and the requests they share (their
 first views are identical until their choices diverge) are deduplicated within a step or found
@@ -270,7 +270,7 @@ def sweep_rows(records: list[dict], configs: list[SweepConfig], seed: int = 0) -
     paid (sent) and saved (cache hits + dedupe) by the configuration's episodes."""
     from acejax.eval.metrics import bootstrap_ci
     from acejax.eval.summary import summarize
-    from acejax.run.instrument import record_sources, record_tokens
+    from acejax.run.accounting import record_sources, record_tokens
     by_name = {c.name: c for c in configs}
     rows = summarize(records, seed=seed)
     for row in rows:
@@ -323,13 +323,13 @@ def cost_comparison(sweep_totals: dict, n_configs: int, isolated_totals: dict | 
 
 
 def totals_of(records: list[dict]) -> dict:
-    """Summed request sources of instrumented records."""
-    from acejax.run.instrument import record_sources
+    """Summed request sources of the records (acejax.run.accounting)."""
+    from acejax.run.accounting import record_sources
     tot = {"requests": 0, "sent": 0, "cache_hits": 0, "deduped": 0}
     for r in records:
         s = record_sources(r)
         if s is None:
-            raise SweepError(f"record {r.get('job_id')}: no vlm_sources (not an instrumented run)")
+            raise SweepError(f"record {r.get('job_id')}: no vlm_sources (written by an older acejax)")
         for k in tot:
             tot[k] += s[k]
     return tot
@@ -340,10 +340,10 @@ def totals_of(records: list[dict]) -> dict:
 
 def evaluate(suite, configs: list[ACEConfig], jobs, queue, sim, out: Path, settings,
              resume: bool) -> list[dict]:
-    """Run ``jobs`` in one instrumented batched run; writes OUT/episodes.jsonl and this
+    """Run ``jobs`` in one batched run; writes OUT/episodes.jsonl and this
     invocation's queue counters (OUT/vlm_counters.json). Returns every record."""
-    from acejax.run.instrument import InstrumentedEvaluator
-    ev = InstrumentedEvaluator(jobs, configs, queue, suite.bank, sim, out, settings)
+    from acejax.run.driver import Evaluator
+    ev = Evaluator(jobs, configs, queue, suite.bank, sim, out, settings)
     records = ev.run(resume=resume)
     path = Path(out) / "vlm_counters.json"
     rows = queue.counter_table()

@@ -59,14 +59,27 @@ def _sweep(a, b, free):
 
 
 def distance_field(free: jnp.ndarray, sources: jnp.ndarray, cell_m: float = 0.1,
-                   max_sweeps: int | None = None) -> jnp.ndarray:
+                   max_sweeps: int | None = None, exact_at: jnp.ndarray | None = None
+                   ) -> jnp.ndarray:
     """Geodesic distance (m) from the nearest source cell, for one grid.
 
     free:    bool [nx, ny], the navigable cells.
     sources: bool [nx, ny]; only free sources count.
+    exact_at: optional i32 [2], a cell (the agent's) the caller descends from: the relaxation
+        stops once every cell no farther from the sources than that cell's distance + √2 is
+        exact, which is all a shortest-path walk from it reads (see below).
     Returns f32 [nx, ny]: metres along the 8-connected grid, 0 at sources, +inf where no source
     is reachable (and on blocked cells). ``max_sweeps`` bounds the relaxation (default: enough
     for any path on the grid, nx·ny); the loop stops as soon as a sweep changes nothing.
+
+    Why the early stop is exact: after k Jacobi sweeps every cell whose shortest path has ≤ k
+    moves holds its final value, and a path of h moves is at least h cells long, so every cell
+    at distance u ≤ k (cells) is final. Values only decrease from above, so once k ≥ v + 2 for
+    the current value v at ``exact_at`` (in cells), its cell, the cells of a descent from it
+    (u ≤ v) and their neighbours (u ≤ v + √2) are final: the walk and the distance left equal
+    those on the converged field. Cells farther away may still be over-estimated. Near targets
+    (a frontier a few metres off) stop after tens of sweeps instead of the hundreds a winding
+    house needs to converge.
     """
     free = jnp.asarray(free, bool)
     src = jnp.asarray(sources, bool) & free
@@ -75,9 +88,15 @@ def distance_field(free: jnp.ndarray, sources: jnp.ndarray, cell_m: float = 0.1,
     a0 = jnp.where(src, 0, _UNREACHED).astype(jnp.int32)
     b0 = jnp.zeros((nx, ny), jnp.int32)
 
+    def settled(a, b, it):
+        if exact_at is None:
+            return jnp.bool_(False)
+        c = jnp.asarray(exact_at, jnp.int32)
+        return it.astype(jnp.float32) >= _value(a[c[0], c[1]], b[c[0], c[1]]) + 2.0
+
     def cond(carry):
-        _, _, changed, it = carry
-        return changed & (it < limit)
+        a, b, changed, it = carry
+        return changed & (it < limit) & ~settled(a, b, it)
 
     def body(carry):
         a, b, _, it = carry

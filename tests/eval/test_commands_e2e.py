@@ -84,7 +84,7 @@ def test_sweep_resume_reproduces_and_refuses_another_grid(runs):
         sweep_commands.main(_args(sweep_commands, other))
 
 
-def test_instrumented_decisions_carry_end_points_and_feedback(runs):
+def test_decisions_carry_end_points_and_feedback(runs):
     root, _ = runs
     records = read_records(root / "ablate" / "episodes.jsonl")
     seen = 0
@@ -93,7 +93,8 @@ def test_instrumented_decisions_carry_end_points_and_feedback(runs):
         assert set(rec["funnel"]) == {"screens", "cells", "crop_checks", "crops_passed"}
         ds = rec["decisions"]
         for a, b in zip(ds, ds[1:]):
-            if b["step"] == a["step"] + 1:
+            assert a["steps"] >= 1
+            if b["step"] == a["step"] + a["steps"]:
                 assert a["end_pos"] == b["pos"]  # H_t closes a move where the next one starts
                 assert isinstance(a["evidence"], bool)
                 seen += 1
@@ -165,20 +166,20 @@ class _Crash(RuntimeError):
     pass
 
 
-def test_instrumented_resume_attributes_every_request_once(runs, tmp_path):
+def test_resume_attributes_every_request_once(runs, tmp_path):
     """Killed right after a checkpoint and resumed, a run records the same per-episode request
     sources (kept in the checkpoint's host state) as an uninterrupted run."""
     from acejax.config import CameraConfig, SimConfig
     from acejax.run.commands import build_queue, jobs_for
     from acejax.run.driver import RunSettings
-    from acejax.run.instrument import InstrumentedEvaluator
+    from acejax.run.driver import Evaluator
     from acejax.tasks.suites import build_suite
     sim = SimConfig(camera=CameraConfig(width=64, height=64))
     suite = build_suite("demo-eqa", sim)
     configs, jobs = jobs_for(suite, ["ace"], 2)
     settings = RunSettings(batch=4, budget_eqa=4, checkpoint_every=2, progress=False)
 
-    class Crashing(InstrumentedEvaluator):
+    class Crashing(Evaluator):
         def step(self):
             if self.global_step == 2:
                 raise _Crash
@@ -191,10 +192,10 @@ def test_instrumented_resume_attributes_every_request_once(runs, tmp_path):
         finally:
             queue.close()
 
-    whole = run(InstrumentedEvaluator, tmp_path / "a")
+    whole = run(Evaluator, tmp_path / "a")
     with pytest.raises(_Crash):
         run(Crashing, tmp_path / "b")
-    resumed = run(InstrumentedEvaluator, tmp_path / "b", resume=True)
+    resumed = run(Evaluator, tmp_path / "b", resume=True)
     key = lambda recs: {r["job_id"]: r for r in recs}
     assert key(resumed) == key(whole)
     assert all(r["vlm_sources"] for r in whole)

@@ -195,3 +195,22 @@ def test_room_frontiers_lie_on_the_boundary_and_face_the_unknown(walk):
         t = np.asarray(fr.target_cell[k])
         assert island[t[0], t[1]]
     _check_against_reference(m, walk[-1][0])
+
+
+def test_doorway_frontier_is_kept_at_the_default_minimum():
+    """A room explored up to a wall with a 0.8 m doorway (8 island cells face the unexplored
+    room beyond) has one frontier with the default MapConfig: a minimum of 10 cells once dropped
+    every doorway of our houses and stranded the agent in its first room."""
+    assert MapConfig().min_frontier_cells <= 8
+    config = dataclasses.replace(SMALL, min_frontier_cells=MapConfig().min_frontier_cells)
+    explored = np.zeros((N, N), bool)
+    explored[:41] = True  # the room and its wall column i = 40
+    island = np.zeros((N, N), bool)
+    island[:40] = True
+    island[40, 30:38] = True  # the doorway through the wall
+    m = _map(explored, island, config=config)
+    m = dataclasses.replace(m, obstacle=explored & ~island)
+    fr = _check_against_reference(m, _pose_of_cell(m, 20, 34))
+    assert int(fr.count) == 1
+    assert frontier_sets(fr)[0] == {(40, j) for j in range(30, 38)}
+    np.testing.assert_allclose(np.asarray(fr.direction[0]), [1.0, 0.0], atol=1e-6)

@@ -33,8 +33,8 @@ def _run(suite, out, methods=("ace", "baseline-2"), episodes=None, **kw):
         queue.close()
 
 
-def _strip(records):
-    return {r["job_id"]: r for r in records}
+def _strip(records, drop=()):
+    return {r["job_id"]: {k: v for k, v in r.items() if k not in drop} for r in records}
 
 
 def test_demo_runs_every_task_and_is_deterministic(demo, tmp_path):
@@ -96,4 +96,7 @@ def test_sigkill_and_resume_give_the_uninterrupted_results(tmp_path):
     a = [json.loads(l) for l in open(full / "episodes.jsonl")]
     b = [json.loads(l) for l in open(killed / "episodes.jsonl")]
     assert len(b) == len({r["job_id"] for r in b}) == 7
-    assert _strip(a) == _strip(b)
+    # Requests replayed after the kill (made after the last checkpoint) are answered from the
+    # reply cache, so how they were paid differs; everything the agent did and scored is equal.
+    paid = ("vlm_sources", "vlm_tokens")
+    assert _strip(a, drop=paid) == _strip(b, drop=paid)

@@ -103,7 +103,7 @@ def test_sweep_rows_attribute_paid_and_saved_requests_per_configuration():
     assert tot == {"requests": 40, "sent": 19, "cache_hits": 10, "deduped": 11}
     cost = sw.cost_comparison(tot, 2, {"requests": 20, "sent": 18, "cache_hits": 2, "deduped": 0})
     assert cost["sweep_sent_per_config"] == 9.5 and cost["paid_ratio_vs_isolated"] == 9.5 / 18
-    with pytest.raises(sw.SweepError, match="not an instrumented run"):
+    with pytest.raises(sw.SweepError, match="no vlm_sources"):
         sw.totals_of([{"job_id": "x"}])
 
 

@@ -113,3 +113,30 @@ def test_descend_follows_a_shortest_path():
     if len(blocked):
         c, v, L, r = descend(jnp.asarray(d), jnp.asarray(blocked[0]), 0.1, 10)
         assert not bool(r) and float(L) == 0.0 and int(np.asarray(v).sum()) == 1
+
+
+def test_early_stop_is_exact_wherever_a_walk_from_the_cell_reads(house):
+    """distance_field(exact_at=c) stops once the cells no farther than d(c) + √2 are final: they
+    equal the converged field, farther cells are upper bounds, and it does stop early."""
+    ng = navgrid(house)
+    navigable = jnp.asarray(ng.navigable)
+    src = grid_sources(ng.navigable.shape, [ng.start_cell])
+    full = np.asarray(distance_field(navigable, jnp.asarray(src), 0.1))
+    reach = np.argwhere(np.isfinite(full))
+    near = reach[np.argsort(full[reach[:, 0], reach[:, 1]])[len(reach) // 10]]  # a close cell
+    for cell in (near, reach[np.argmax(full[reach[:, 0], reach[:, 1]])]):
+        part = np.asarray(distance_field(navigable, jnp.asarray(src), 0.1,
+                                         exact_at=jnp.asarray(cell, jnp.int32)))
+        v = full[tuple(cell)]
+        inside = np.isfinite(full) & (full <= v + np.sqrt(2) * 0.1 + 1e-6)
+        np.testing.assert_array_equal(part[inside], full[inside])
+        fin = np.isfinite(full)
+        assert np.all(part[fin] >= full[fin] - 1e-6)
+        walk_full = descend(jnp.asarray(full), jnp.asarray(cell), 0.1, 40)
+        walk_part = descend(jnp.asarray(part), jnp.asarray(cell), 0.1, 40)
+        for a, b in zip(walk_full, walk_part):
+            np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    # the near cell's field was cut short: far cells still over-estimated or unreached
+    part = np.asarray(distance_field(navigable, jnp.asarray(src), 0.1,
+                                     exact_at=jnp.asarray(near, jnp.int32)))
+    assert np.any(part[np.isfinite(full)] > full[np.isfinite(full)] + 1e-6)

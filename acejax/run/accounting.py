@@ -1,0 +1,136 @@
+"""Per-job accounting the driver writes into records: how requests were answered, tokens paid,
+and the evidence-probing funnels of the behaviour analyses (paper §VI-A).
+
+per episode
+    ``vlm_sources``  {kind: {"sent", "cache_hits", "deduped"}}: how this episode's requests were
+                     answered. A request identical to one asked earlier in the run (cache) or in
+                     the same round by a slot listed before it (dedupe) is *saved*; the first
+                     asker pays. Fallbacks count as sent (they were sent and failed).
+    ``vlm_tokens``   [input, output] tokens of the requests this episode paid for.
+per answer (EQA record) or goal subtask (``subtasks[i]``)
+    ``funnel``       evidence-probing counters (``FUNNEL_KEYS``): for goals the EVP funnel of
+                     §VI-A.2 (recall attempts → positive proposals → navigation cues →
+                     close-range verified → terminal) and the object path; for questions the
+                     region funnel (screens → proposed cells → Crop⁺ checks → passed).
+
+Host code only; the state is plain data so it travels in checkpoints.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from acejax.run.agent import proposal_uv
+
+GOAL_FUNNEL = ("recall", "positive", "cues", "verify", "verified", "terminal",
+               "object_select", "object_chosen", "object_verify", "object_confirmed",
+               "object_terminal")
+ANSWER_FUNNEL = ("screens", "cells", "crop_checks", "crops_passed")
+FUNNEL_KEYS = {"eqa": ANSWER_FUNNEL, "ovon": GOAL_FUNNEL, "goat": GOAL_FUNNEL}
+SOURCES = ("sent", "cache_hits", "deduped")
+
+
+def _source(resp) -> str:
+    if resp.deduped:
+        return "deduped"
+    return "cache_hits" if resp.source == "cache" else "sent"
+
+
+@dataclass
+class JobAccount:
+    """Counters of one running job; ``seen`` holds what the current step's rounds answered."""
+
+    task: str
+    kinds: dict = field(default_factory=dict)  # kind -> requests (fallbacks under "fallbacks")
+    sources: dict = field(default_factory=dict)
+    tokens: list = field(default_factory=lambda: [0, 0])
+    funnel: dict = field(default_factory=dict)
+    seen: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        if not self.funnel:
+            self.funnel = {k: 0 for k in FUNNEL_KEYS[self.task]}
+
+    def new_step(self) -> None:
+        self.seen = {}
+
+    def count(self, resp) -> None:
+        """One response of this job's requests."""
+        kind, v, f = resp.kind, resp.value, self.funnel
+        self.kinds[kind] = self.kinds.get(kind, 0) + 1
+        if not resp.reliable:
+            self.kinds["fallbacks"] = self.kinds.get("fallbacks", 0) + 1
+        src = self.sources.setdefault(kind, {s: 0 for s in SOURCES})
+        src[_source(resp)] += 1
+        self.tokens[0] += int(resp.tokens_in)
+        self.tokens[1] += int(resp.tokens_out)
+        self.seen[kind] = self.seen.get(kind, 0) + 1
+        if kind in ("visual_point", "bbox_localize"):
+            f["recall"] += 1
+            f["positive"] += proposal_uv(v) is not None
+        elif kind == "point_verify":
+            f["verify"] += 1
+            f["verified"] += bool(v.get("verified"))
+            self.seen["point_verified"] = bool(v.get("verified"))
+        elif kind == "object_select":
+            f["object_select"] += 1
+            f["object_chosen"] += int(v.get("choice", -1)) >= 0
+        elif kind == "object_verify":
+            f["object_verify"] += 1
+            f["object_confirmed"] += v.get("decision") == "confirm"
+            self.seen["object_confirmed"] = v.get("decision") == "confirm"
+        elif kind == "region_screen":
+            f["screens"] += 1
+            f["cells"] += len(v.get("cells") or ())
+        elif kind == "crop_verify":
+            f["crop_checks"] += 1
+            f["crops_passed"] += bool(v.get("sufficient") and v.get("answer"))
+
+    def on_plan(self, stop: bool, approaching_point: bool) -> None:
+        """The step's plan: a proposal that became the approach target is a navigation cue; a
+        stop right after a passed close-range check is terminal (goal funnels)."""
+        if self.task == "eqa":
+            return
+        f, s = self.funnel, self.seen
+        if approaching_point and (s.get("visual_point") or s.get("bbox_localize")):
+            f["cues"] += 1
+        if stop and s.get("point_verified"):
+            f["terminal"] += 1
+        if stop and s.get("object_confirmed"):
+            f["object_terminal"] += 1
+
+    def take_funnel(self) -> dict:
+        """The funnel of the (sub)task that just ended; counting restarts for the next one."""
+        out, self.funnel = self.funnel, {k: 0 for k in FUNNEL_KEYS[self.task]}
+        return out
+
+    def record_fields(self) -> dict:
+        return {"vlm": dict(sorted(self.kinds.items())),
+                "vlm_sources": {k: self.sources[k] for k in sorted(self.sources)},
+                "vlm_tokens": list(self.tokens)}
+
+    def to_json(self) -> dict:
+        return {"task": self.task, "kinds": self.kinds, "sources": self.sources,
+                "tokens": self.tokens, "funnel": self.funnel}
+
+    @classmethod
+    def from_json(cls, d: dict) -> "JobAccount":
+        return cls(d["task"], dict(d["kinds"]), dict(d["sources"]), list(d["tokens"]),
+                   dict(d["funnel"]))
+
+
+def record_tokens(record: dict) -> tuple[int, int]:
+    """(input, output) tokens a record paid for; (0, 0) without the field."""
+    t = record.get("vlm_tokens") or (0, 0)
+    return int(t[0]), int(t[1])
+
+
+def record_sources(record: dict) -> dict[str, int] | None:
+    """{"requests", "sent", "cache_hits", "deduped"} summed over kinds, or None for a record
+    without ``vlm_sources`` (written before the driver kept them)."""
+    src = record.get("vlm_sources")
+    if src is None:
+        return None
+    out = {s: int(sum(v.get(s, 0) for v in src.values())) for s in SOURCES}
+    out["requests"] = out["sent"] + out["cache_hits"] + out["deduped"]
+    return out
