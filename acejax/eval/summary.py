@@ -21,6 +21,13 @@ def _values(records: list[dict], task: str, metric: str) -> np.ndarray:
     return np.array([float(r[metric]) for r in records])
 
 
+def in_episode_order(records: list[dict]) -> list[dict]:
+    """``records`` sorted by episode id (stable): the bootstrap resamples by position, so a
+    fixed order makes a summary independent of the order episodes finished in (batch size,
+    shards of a distributed run)."""
+    return sorted(records, key=lambda r: str(r.get("episode_id", "")))
+
+
 def summarize(records: list[dict], seed: int = 0) -> list[dict]:
     """Rows {config, task, n, <metric>: mean %, <metric>_ci: [lo %, hi %], steps, vlm}."""
     groups = defaultdict(list)
@@ -28,6 +35,7 @@ def summarize(records: list[dict], seed: int = 0) -> list[dict]:
         groups[(r["config_index"], r["config"], r["task"])].append(r)
     rows = []
     for (ci, name, task), recs in sorted(groups.items()):
+        recs = in_episode_order(recs)
         row = {"config": name, "config_index": ci, "task": task, "episodes": len(recs)}
         for m in TASK_METRICS[task]:
             mean, lo, hi = bootstrap_ci(_values(recs, task, m), seed=seed)

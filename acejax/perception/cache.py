@@ -11,6 +11,10 @@ own transaction, so a killed process loses at most the write in flight and never
 half-written entry; concurrent processes may read and write the same file (writers wait on a
 busy timeout). Only validated replies are stored; fallbacks are not, so a later run retries
 them. Credentials are never part of an entry.
+
+Because entries are keyed by content, caches written apart (shards of a run on hosts without
+a shared filesystem) can be united afterwards (:func:`union_caches`): an entry present on both
+sides answers the same request, so keeping either is correct; the destination's is kept.
 """
 
 from __future__ import annotations
@@ -117,6 +121,46 @@ class ResponseCache:
             self._db.execute("INSERT OR REPLACE INTO replies VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
                              row)
 
+    def rows(self) -> list[tuple]:
+        """Every entry as a plain tuple (key, kind, model, value JSON, raw, tokens_in,
+        tokens_out, created), in key order: what :meth:`add_rows` takes (e.g. from another host)."""
+        with self._lock:
+            return self._db.execute("SELECT key, kind, model, value, raw, tokens_in, tokens_out, "
+                                    "created FROM replies ORDER BY key").fetchall()
+
+    def add_rows(self, rows: Iterable[tuple]) -> "UnionStats":
+        """Insert the entries of ``rows`` (as :meth:`rows` gives them) whose keys are absent, in
+        one transaction; an entry already present is kept (and counted as ``conflicting`` if
+        its value differs, which a deterministic backend never produces)."""
+        rows = [tuple(r) for r in rows]
+        for r in rows:
+            if len(r) != 8:
+                raise PerceptionConfigError(f"reply cache {self.path}: a row to add has {len(r)} "
+                                            "fields, expected 8 (key ... created)")
+        added = identical = conflicting = 0
+        with self._lock:
+            self._db.execute("BEGIN IMMEDIATE")
+            try:
+                for i in range(0, len(rows), 500):
+                    chunk = rows[i:i + 500]
+                    have = dict(self._db.execute(
+                        f"SELECT key, value FROM replies WHERE key IN ({','.join('?' * len(chunk))})",
+                        [r[0] for r in chunk]).fetchall())
+                    for r in chunk:
+                        if r[0] in have:
+                            same = have[r[0]] == r[3]
+                            identical += same
+                            conflicting += not same
+                            continue
+                        self._db.execute("INSERT INTO replies VALUES (?, ?, ?, ?, ?, ?, ?, ?)", r)
+                        have[r[0]] = r[3]
+                        added += 1
+                self._db.execute("COMMIT")
+            except BaseException:
+                self._db.execute("ROLLBACK")
+                raise
+        return UnionStats(added, identical, conflicting)
+
     def __len__(self) -> int:
         with self._lock:
             return self._db.execute("SELECT COUNT(*) FROM replies").fetchone()[0]
@@ -139,3 +183,35 @@ class ResponseCache:
 
     def __repr__(self) -> str:
         return f"ResponseCache({str(self.path)!r})"
+
+
+@dataclass(frozen=True)
+class UnionStats:
+    """What a union did: entries added, already present with the same value, and already
+    present with another value (the destination's kept)."""
+
+    added: int = 0
+    identical: int = 0
+    conflicting: int = 0
+
+    def __add__(self, other: "UnionStats") -> "UnionStats":
+        return UnionStats(self.added + other.added, self.identical + other.identical,
+                          self.conflicting + other.conflicting)
+
+
+def union_caches(dest: str | Path, sources: Iterable[str | Path]) -> UnionStats:
+    """Add every entry of the ``sources`` cache files (in the order given) that ``dest`` lacks;
+    ``dest`` is created if needed. Content keys make the union order-independent up to which
+    of two differing replies to one request is kept (the first: ``dest``'s, then earlier
+    sources')."""
+    total = UnionStats()
+    with ResponseCache(dest) as d:
+        for src in sources:
+            src = Path(src)
+            if not src.exists():
+                raise PerceptionConfigError(f"reply cache {src}: no such file to unite")
+            if src.resolve() == d.path.resolve():
+                continue
+            with ResponseCache(src) as s:
+                total = total + d.add_rows(s.rows())
+    return total

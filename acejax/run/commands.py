@@ -1,4 +1,8 @@
-"""Evaluate a suite: ``acejax run --suite NAME``; results in DIR (episodes.jsonl, summary)."""
+"""Evaluate a suite: ``acejax run --suite NAME``; results in DIR (episodes.jsonl, summary).
+
+With ``--ray ADDRESS`` the jobs run as shards on a Ray cluster (``acejax.run.distributed``),
+each in DIR/shards/<k>/, merged into DIR/episodes.jsonl; the summary is the same.
+"""
 
 from __future__ import annotations
 
@@ -30,6 +34,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--checkpoint-every", type=int, default=10, help="steps between checkpoints")
     p.add_argument("--plots", action="store_true", help="top-down trajectory plot per episode")
     p.add_argument("--no-progress", action="store_true")
+    from acejax.run.distributed import add_ray_arguments
+    add_ray_arguments(p)
 
 
 def build_queue(vlm: str, bank, model, base_url, seed: int, cache):
@@ -90,6 +96,7 @@ def write_plots(out: Path, bank, records: list[dict]) -> None:
 
 
 def main(args) -> int:
+    from acejax.run.distributed import ray_options, require_ray
     from acejax.run.driver import Evaluator, RunSettings
     from acejax.tasks.suites import SUITES, build_suite
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
@@ -103,30 +110,64 @@ def main(args) -> int:
     out = Path(args.out)
     if not args.resume and (out / "episodes.jsonl").exists():
         raise SystemExit(f"acejax run: {out}/episodes.jsonl exists; pass --resume or another --out")
+    try:
+        ray_opts = ray_options(args)
+        if ray_opts is not None:
+            require_ray()
+    except ConfigError as e:
+        raise SystemExit(f"acejax run: {e}")
+    check_not_sharded(out, args.resume, ray_opts, "acejax run")
     t0 = time.time()
     sim = SimConfig(camera=CameraConfig(width=args.resolution, height=args.resolution))
     suite = build_suite(args.suite, sim)
     out.mkdir(parents=True, exist_ok=True)
-    queue = build_queue(args.vlm, suite.bank, args.model, args.base_url, args.seed,
-                        args.cache or out / "vlm-cache.sqlite")
     configs, jobs = jobs_for(suite, methods, args.episodes)
     settings = RunSettings(batch=args.batch, checkpoint_every=args.checkpoint_every,
                            progress=not args.no_progress, budget_eqa=suite.spec.budget_eqa,
                            budget_goal=suite.spec.budget_goal)
     if args.budget is not None:
         settings.budget_eqa = settings.budget_goal = args.budget
-    ev = Evaluator(jobs, configs, queue, suite.bank, sim, out, settings)
-    try:
-        records = ev.run(resume=args.resume)
-    finally:
-        queue.close()
+    if ray_opts is not None:
+        from acejax.run.distributed import VLMSpec, run_sharded
+        plan_settings = {"command": "run", "suite": args.suite, "methods": methods,
+                         "episodes": args.episodes, "vlm": args.vlm, "model": args.model,
+                         "base_url": args.base_url, "seed": args.seed, "batch": args.batch,
+                         "budget_eqa": settings.budget_eqa, "budget_goal": settings.budget_goal,
+                         "resolution": args.resolution}
+        try:
+            run = run_sharded(jobs, configs, suite.bank, sim, settings, out,
+                              VLMSpec(args.vlm, args.model, args.base_url, args.seed), ray_opts,
+                              resume=args.resume, cache_path=args.cache,
+                              plan_settings=plan_settings)
+        except ConfigError as e:
+            raise SystemExit(f"acejax run: {e}")
+        records = run.records
+        tot = run.totals()
+        counts = [tot.get(k, 0) for k in ("requests", "sent", "cache_hits", "deduped", "fallbacks")]
+    else:
+        queue = build_queue(args.vlm, suite.bank, args.model, args.base_url, args.seed,
+                            args.cache or out / "vlm-cache.sqlite")
+        ev = Evaluator(jobs, configs, queue, suite.bank, sim, out, settings)
+        try:
+            records = ev.run(resume=args.resume)
+        finally:
+            queue.close()
+        t = queue.totals()
+        counts = [t.requests, t.sent, t.cache_hits, t.deduped, t.fallbacks]
     rows = write_summary(out, records)
     if args.plots:
         write_plots(out, suite.bank, records)
     from acejax.eval.summary import markdown
     sys.stdout.write(markdown(rows))
-    tot = queue.totals()
     sys.stdout.write(f"\n{len(records)} episodes in {time.time() - t0:.0f} s; VLM: "
-                     f"{tot.requests} requests, {tot.sent} sent, {tot.cache_hits} cache hits, "
-                     f"{tot.deduped} deduped, {tot.fallbacks} fallbacks; results in {out}\n")
+                     "{} requests, {} sent, {} cache hits, {} deduped, {} fallbacks; "
+                     "results in {}\n".format(*counts, out))
     return 0
+
+
+def check_not_sharded(out: Path, resume: bool, ray_opts, command: str) -> None:
+    """A sharded run's OUT resumes only as a sharded run (its progress is in OUT/shards/)."""
+    from acejax.run.shards import plan_path
+    if resume and ray_opts is None and plan_path(out).exists():
+        raise SystemExit(f"{command}: {out} holds a sharded run ({plan_path(out)}); resume it "
+                         "with --ray ADDRESS")

@@ -269,12 +269,13 @@ def sweep_rows(records: list[dict], configs: list[SweepConfig], seed: int = 0) -
     CI (``acejax.eval.summary.summarize``), the mean steps and CI, and the VLM requests made,
     paid (sent) and saved (cache hits + dedupe) by the configuration's episodes."""
     from acejax.eval.metrics import bootstrap_ci
-    from acejax.eval.summary import summarize
+    from acejax.eval.summary import in_episode_order, summarize
     from acejax.run.instrument import record_sources, record_tokens
     by_name = {c.name: c for c in configs}
     rows = summarize(records, seed=seed)
     for row in rows:
-        recs = [r for r in records if r["config"] == row["config"] and r["task"] == row["task"]]
+        recs = in_episode_order([r for r in records
+                                 if r["config"] == row["config"] and r["task"] == row["task"]])
         c = by_name.get(row["config"])
         row["params"] = dict(c.params) if c is not None else {}
         _, lo, hi = bootstrap_ci([r["steps"] for r in recs], seed=seed)

@@ -5,6 +5,10 @@ sweep.csv (one row per configuration and task: every metric with its 95% bootstr
 VLM requests made, paid and saved), summary.json/.md (as ``acejax run``), vlm_counters.json,
 plots/sweep_<task>.png (each metric against each swept parameter) and, with --isolated, the
 requests paid per configuration against a single configuration run alone (cost.json).
+
+With ``--ray ADDRESS`` the sweep's jobs run as shards on a Ray cluster
+(``acejax.run.distributed``; OUT/shards/<k>/), merged into OUT/episodes.jsonl and
+OUT/vlm_counters.json before the tables are made; --isolated still runs here.
 """
 
 from __future__ import annotations
@@ -16,11 +20,12 @@ import sys
 import time
 from pathlib import Path
 
+from acejax.run.distributed import RAY_DEFAULTS, add_ray_arguments
 from acejax.run.experiment import (RUN_DEFAULTS, ExperimentError, add_run_arguments,
                                    manifest_of, resolve, run_settings, sim_config)
 
 SWEEP_DEFAULTS = {**RUN_DEFAULTS, "grid": None, "random": None, "seed": 0, "method": "ace",
-                  "isolated": None}
+                  "isolated": None, **RAY_DEFAULTS}
 
 
 def add_arguments(p) -> None:
@@ -36,6 +41,7 @@ def add_arguments(p) -> None:
                    help="also run one configuration alone (fresh cache, OUT/isolated) and "
                         "compare the VLM requests paid; default: the one equal to --method's "
                         "defaults, else the first")
+    add_ray_arguments(p)
 
 
 def _grid_specs(grid) -> list[str]:
@@ -83,7 +89,8 @@ def main(args) -> int:
     from acejax.eval.plots import sweep_plot
     from acejax.eval.summary import LABELS, TASK_METRICS
     from acejax.run import sweep as sw
-    from acejax.run.commands import build_queue, write_summary
+    from acejax.run.commands import build_queue, check_not_sharded, write_summary
+    from acejax.run.distributed import ray_options, require_ray
     from acejax.run.methods import method as named_method
     from acejax.tasks.suites import SUITES, build_suite
     try:
@@ -96,12 +103,16 @@ def main(args) -> int:
             configs = sw.random_configs(base, axes, int(s["random"]), int(s["seed"]), s["method"])
         else:
             configs = sw.grid_configs(base, axes, s["method"])
+        ray_opts = ray_options(s)
+        if ray_opts is not None:
+            require_ray()
     except ValueError as e:
         raise SystemExit(f"acejax sweep: {e}")
     names = [a.name for a in axes]
     out = Path(s["out"] or f"runs/sweep-{s['suite']}")
     if not s["resume"] and (out / "episodes.jsonl").exists():
         raise SystemExit(f"acejax sweep: {out}/episodes.jsonl exists; pass --resume or another --out")
+    check_not_sharded(out, s["resume"], ray_opts, "acejax sweep")
     t0 = time.time()
     sim = sim_config(s)
     suite = build_suite(s["suite"], sim)
@@ -118,13 +129,24 @@ def main(args) -> int:
     _, jobs = sw.sweep_jobs(suite, configs, s["episodes"], s["method"])
     sys.stderr.write(f"acejax sweep: {len(configs)} configurations x {len(jobs) // len(configs)} "
                      f"episodes = {len(jobs)} jobs in {settings.batch} slots\n")
-    queue = build_queue(s["vlm"], suite.bank, s["model"], s["base_url"], s["vlm_seed"],
-                        s["cache"] or out / "vlm-cache.sqlite")
-    try:
-        records = sw.evaluate(suite, [c.config for c in configs], jobs, queue, sim, out,
-                              settings, s["resume"])
-    finally:
-        queue.close()
+    if ray_opts is not None:
+        from acejax.run.distributed import VLMSpec, run_sharded
+        try:
+            records = run_sharded(jobs, [c.config for c in configs], suite.bank, sim, settings,
+                                  out, VLMSpec(s["vlm"], s["model"], s["base_url"],
+                                               s["vlm_seed"]), ray_opts,
+                                  resume=s["resume"], instrumented=True, cache_path=s["cache"],
+                                  plan_settings=manifest).records
+        except ValueError as e:
+            raise SystemExit(f"acejax sweep: {e}")
+    else:
+        queue = build_queue(s["vlm"], suite.bank, s["model"], s["base_url"], s["vlm_seed"],
+                            s["cache"] or out / "vlm-cache.sqlite")
+        try:
+            records = sw.evaluate(suite, [c.config for c in configs], jobs, queue, sim, out,
+                                  settings, s["resume"])
+        finally:
+            queue.close()
     write_summary(out, records)
     rows = sw.sweep_rows(records, configs)
     totals = sw.totals_of(records)

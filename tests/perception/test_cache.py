@@ -150,3 +150,87 @@ def test_survives_sigkill_mid_writes(tmp_path):
         assert sorted(r.value["i"] for r in rows.values()) == list(range(len(rows)))
         c.put(entry("after"))
         assert c.get("after") is not None
+
+
+# ---------------------------------------------------------------------------- union
+
+
+def test_union_adds_missing_entries_and_keeps_the_destinations(tmp_path):
+    from acejax.perception.cache import UnionStats, union_caches
+    a, b, c = tmp_path / "a.sqlite", tmp_path / "b.sqlite", tmp_path / "c.sqlite"
+    with ResponseCache(a) as ca, ResponseCache(b) as cb, ResponseCache(c) as cc:
+        ca.put(entry("k1", {"score": 0.1}))
+        ca.put(entry("k2", {"score": 0.2}))
+        cb.put(entry("k2", {"score": 0.2}))  # the same reply: identical
+        cb.put(entry("k3", {"score": 0.3}, tokens_in=7, tokens_out=2))
+        cc.put(entry("k1", {"score": 0.9}))  # another reply to k1: a conflict, a's is kept
+        cc.put(entry("k4", {"score": 0.4}))
+        rows_b = cb.rows()
+    stats = union_caches(a, [b, c])
+    assert stats == UnionStats(added=2, identical=1, conflicting=1)
+    with ResponseCache(a) as ca:
+        assert len(ca) == 4 and ca.get("k1").value == {"score": 0.1}
+        k3 = ca.get("k3")
+        assert (k3.value, k3.tokens_in, k3.tokens_out) == ({"score": 0.3}, 7, 2)
+        assert [r for r in ca.rows() if r[0] == "k3"] == [r for r in rows_b if r[0] == "k3"]
+    assert union_caches(a, [b, c]) == UnionStats(identical=3, conflicting=1)  # idempotent
+    assert union_caches(a, [a]) == UnionStats()  # a file united with itself: nothing
+    fresh = tmp_path / "new" / "d.sqlite"  # a destination that does not exist yet
+    assert union_caches(fresh, [a]).added == 4
+    with pytest.raises(PerceptionConfigError, match="missing.sqlite"):
+        union_caches(a, [tmp_path / "missing.sqlite"])
+    with ResponseCache(a) as ca, pytest.raises(PerceptionConfigError, match="3 fields"):
+        ca.add_rows([("k9", "task_cue", "m")])
+
+
+def test_union_of_per_shard_caches_equals_one_shared_cache(tmp_path):
+    """Shards that each cached what they asked, united, hold what one shared cache would."""
+    from acejax.perception.cache import union_caches
+    asked = {0: [f"q{i}" for i in range(0, 30)], 1: [f"q{i}" for i in range(20, 50)]}
+    with ResponseCache(tmp_path / "shared.sqlite") as shared:
+        for k, keys in asked.items():
+            with ResponseCache(tmp_path / f"s{k}.sqlite") as own:
+                for key in keys:
+                    e = entry(key, {"score": int(key[1:]) / 100})
+                    own.put(e)
+                    shared.put(e)
+        want = {r[0]: r[1:7] for r in shared.rows()}
+    union_caches(tmp_path / "out.sqlite", [tmp_path / "s0.sqlite", tmp_path / "s1.sqlite"])
+    with ResponseCache(tmp_path / "out.sqlite") as out:
+        assert {r[0]: r[1:7] for r in out.rows()} == want and len(want) == 50
+
+
+SHARD_LIKE = textwrap.dedent("""
+    import os, sys, time
+    from acejax.perception.cache import CacheEntry, ResponseCache
+    path, go, tag = sys.argv[1], sys.argv[2], sys.argv[3]
+    while not os.path.exists(go):
+        time.sleep(0.005)
+    c = ResponseCache(path)  # every process opens the same new file at once
+    for i in range(120):
+        key = f"shared-{i % 40}"  # asked by every shard: same content, same reply
+        if key not in c.get_many([key]):
+            c.put(CacheEntry(key, "task_cue", "m", {"score": (i % 40) / 40}, "raw"))
+        c.put(CacheEntry(f"{tag}-{i}", "task_cue", "m", {"score": 0.5}, "raw"))
+        if i % 30 == 29:  # a union transaction in between
+            c.add_rows([(f"{tag}-u{i}", "task_cue", "m", '{"score":0.5}', "raw", 0, 0, 0.0)])
+    c.close()
+""")
+
+
+def test_shards_sharing_one_new_cache_file(tmp_path):
+    """Processes that open one not-yet-existing WAL file at the same moment, look up and write
+    overlapping keys and run union transactions all succeed, and nothing is lost."""
+    path, go = tmp_path / "cache" / "vlm.sqlite", tmp_path / "go"
+    procs = [subprocess.Popen([sys.executable, "-c", SHARD_LIKE, str(path), str(go), f"s{j}"],
+                              cwd=ROOT, stderr=subprocess.PIPE) for j in range(3)]
+    time.sleep(0.5)
+    go.touch()
+    for p in procs:
+        _, err = p.communicate(timeout=120)
+        assert p.returncode == 0, err.decode()
+    with ResponseCache(path) as c:
+        assert c._db.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
+        assert c._db.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
+        assert len(c) == 40 + 3 * 120 + 3 * 4
+        assert c.get("shared-7").value == {"score": 7 / 40}
