@@ -194,6 +194,7 @@ class ShardResult:
     pid: int
     attempt: int
     wall_s: float
+    max_rss_mb: float  # peak resident memory of the worker process
 
 
 def run_shard(work: ShardWork, task: ShardTask) -> ShardResult:
@@ -229,8 +230,10 @@ def run_shard(work: ShardWork, task: ShardTask) -> ShardResult:
     if work.cache == "per-shard":
         with ResponseCache(cache_path) as c:
             rows = c.rows()
+    import resource
+    rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # Linux: KiB
     return ShardResult(task.index, records, counters, rows, socket.gethostname(), os.getpid(),
-                       attempt, time.time() - t0)
+                       attempt, time.time() - t0, rss_mb)
 
 
 def _note_attempt(folder: Path) -> int:
@@ -279,7 +282,10 @@ def connect(address: str) -> bool:
     ray = require_ray()
     if ray.is_initialized():
         return False
-    ray.init(address=address)
+    try:
+        ray.init(address=address)
+    except (ConnectionError, RuntimeError, ValueError) as e:
+        raise ShardError(f"--ray {address}: cannot connect to a Ray cluster ({e})") from None
     return True
 
 
@@ -319,6 +325,11 @@ def run_sharded(jobs: list[Job], configs, bank, sim, settings, out, vlm: VLMSpec
         gpus = options.gpus
         if gpus is None:
             gpus = 1.0 if resources.get("GPU", 0) > 0 else 0.0
+        for res, need in (("GPU", gpus), ("CPU", options.cpus)):
+            if need > resources.get(res, 0):
+                log.write(f"acejax: warning: a shard asks for {need:g} {res} but the Ray cluster "
+                          f"has {resources.get(res, 0):g}; shards wait until nodes with enough "
+                          "join\n")
         n = options.shards or (stored_shard_count(out) if resume else None)
         if n is None:
             fit = resources.get("GPU", 0) / gpus if gpus > 0 else resources.get("CPU", 1) / options.cpus
@@ -411,9 +422,10 @@ def _submit_and_wait(ray, work, parts, local, pending, gpus, options, dest, info
                                         "this shard", "kinds": res.counters})
             if read_records(folder / "episodes.jsonl") != res.records:
                 write_records_atomic(folder / "episodes.jsonl", res.records)  # no shared FS
-            info[k].update(host=res.host, attempt=res.attempt, wall_s=round(res.wall_s, 1))
+            info[k].update(host=res.host, attempt=res.attempt, wall_s=round(res.wall_s, 1),
+                           max_rss_mb=round(res.max_rss_mb))
             log.write(f"acejax: shard {k}: {len(res.records)} episodes on {res.host} in "
-                      f"{res.wall_s:.0f} s (run {res.attempt})\n")
+                      f"{res.wall_s:.0f} s (run {res.attempt}, peak {res.max_rss_mb:.0f} MB)\n")
     except BaseException:
         for ref in waiting:
             ray.cancel(ref, force=True)
