@@ -42,6 +42,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    from acejax import compile_cache
+    compile_cache.enable()
     return int(args._main(args) or 0)
 
 

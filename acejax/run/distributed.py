@@ -200,6 +200,8 @@ def run_shard(work: ShardWork, task: ShardTask) -> ShardResult:
     t0 = time.time()
     for name, value in work.env:
         os.environ[name] = value
+    from acejax import compile_cache
+    compile_cache.enable()  # a fresh worker per shard: load what earlier shards compiled
     folder = Path(task.folder)
     folder.mkdir(parents=True, exist_ok=True)
     attempt = _note_attempt(folder)
