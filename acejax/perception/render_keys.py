@@ -21,8 +21,9 @@ Canonical encoding (one line, fields in this order, ``crop`` optional)::
 Values are rounded when a key is built (positions to 0.1 mm, angles to 0.001°, crop to 1e-6),
 so a key names exactly the camera it renders and equal cameras give equal strings.
 
-:class:`SceneRenderer` holds the houses (packed once into one device ``BoxScene``) and
-renders many keys in one device call per image shape, at prompt resolution by default
+:class:`SceneRenderer` holds the houses (packed once into one device ``BoxScene``, or given
+as the run's packed geometry: a Warp ``MeshScene`` for mesh scenes, rendered by
+``acejax.render.mesh``) and renders many keys in one device call per image shape, at prompt resolution by default
 (``images.prompt_shape``: longer side 360). A crop is rendered by its own camera (same pose,
 intrinsics narrowed to the window), so Crop+ of a 1280² source shows the detail a crop of the
 real 1280² image shows after resizing to 360. When the source has fewer pixels than the
@@ -50,7 +51,7 @@ from acejax.perception.images import PROMPT_SIZE, prompt_shape
 from acejax.perception.regions import CROP_PLUS_SCALE, crop_plus_bounds
 from acejax.render.box import render_boxes
 from acejax.render.camera import camera_pose
-from acejax.render.types import pack_scenes
+from acejax.render.types import BoxScene, pack_scenes
 from acejax.world.types import House
 
 KEY_PREFIX = "view/1"
@@ -285,6 +286,10 @@ class SceneRenderer:
         houses: scene id -> House (ids as render keys name them).
         cache_size: rendered views kept (LRU; a 360² view is about 1.4 MB).
         k_max: box capacity of the packed scenes (default: the largest house, rounded up).
+        geometry: the scenes already packed for a renderer, scene s = the s-th of ``houses``:
+            a ``BoxScene`` or a ``acejax.render.mesh.MeshScene`` (``SceneBank.geometry``; mesh
+            scenes must come this way, their houses' boxes are only instance bounds). None:
+            pack the houses' boxes.
         min_batch, max_batch: batch bounds of one device call: batches are padded to powers
             of two (at least ``min_batch``, so few programs are compiled) and larger groups are
             split into calls of ``max_batch`` (rounded up to a power of two).
@@ -292,7 +297,7 @@ class SceneRenderer:
 
     def __init__(self, houses: Mapping[str, House], *, cache_size: int = 64,
                  k_max: int | None = None, min_batch: int = 1,
-                 max_batch: int = 64):
+                 max_batch: int = 64, geometry=None):
         if not houses:
             raise RenderKeyError("SceneRenderer: needs at least one house")
         for sid in houses:
@@ -303,7 +308,12 @@ class SceneRenderer:
         self.houses = dict(houses)
         self.scene_ids = tuple(self.houses)
         self._index = {s: i for i, s in enumerate(self.scene_ids)}
-        self.scene = pack_scenes([self.houses[s].boxes for s in self.scene_ids], k_max=k_max)
+        if geometry is None:
+            geometry = pack_scenes([self.houses[s].boxes for s in self.scene_ids], k_max=k_max)
+        if geometry.num_scenes != len(self.scene_ids):
+            raise RenderKeyError(f"SceneRenderer: geometry holds {geometry.num_scenes} scenes "
+                                 f"for {len(self.scene_ids)} houses")
+        self.scene = geometry
         if min_batch < 1:
             raise RenderKeyError(f"SceneRenderer.min_batch={min_batch}: must be >= 1")
         if max_batch < min_batch:
@@ -389,8 +399,13 @@ class SceneRenderer:
             T[rows, 0] = np.asarray(camera_pose(jnp.asarray(xy), jnp.asarray(yaw), z, pitch))
         T[n:] = T[0]
         K[n:] = K[0]
-        obs = render_boxes(self.scene, jnp.asarray(idx), jnp.asarray(T), jnp.asarray(K),
-                           width=rw, height=rh)
+        if isinstance(self.scene, BoxScene):
+            obs = render_boxes(self.scene, jnp.asarray(idx), jnp.asarray(T), jnp.asarray(K),
+                               width=rw, height=rh)
+        else:
+            from acejax.render.mesh import render_mesh
+            obs = render_mesh(self.scene, jnp.asarray(idx), jnp.asarray(T), jnp.asarray(K),
+                              width=rw, height=rh)
         rgb = np.asarray(obs.rgb[:n, 0])
         depth = np.asarray(obs.depth[:n, 0])
         inst = np.asarray(obs.instance[:n, 0])

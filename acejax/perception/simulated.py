@@ -261,7 +261,8 @@ class SimulatedVLM(Backend):
     # ----------------------------------------------------------------- perception
 
     def scene_digest(self, scene: str) -> str:
-        """sha256 of a scene's boxes and instance attributes (enters content keys)."""
+        """sha256 of a scene's boxes, instance attributes and (mesh scenes) mesh digest
+        (enters content keys)."""
         if scene not in self._digests:
             h = self.renderer.house(scene)
             d = hashlib.sha256()
@@ -269,6 +270,9 @@ class SimulatedVLM(Backend):
                 d.update(np.ascontiguousarray(a).tobytes())
             d.update(json.dumps([(o.category, o.color_name, o.state, o.room_id, o.support_id)
                                  for o in h.instances]).encode())
+            # mesh scenes: their boxes are only instance bounds, the mesh is fingerprinted
+            # here (empty for procedural houses, whose digests stay as they were)
+            d.update(str((h.extras or {}).get("geometry_digest", "")).encode())
             self._digests[scene] = d.hexdigest()[:16]
         return self._digests[scene]
 

@@ -2,14 +2,27 @@
 
 Every scene gets a navigable grid on the *agent's map grid* (same origin, cell size and shape as
 ``acejax.mapping.init_map``), so a frontier's target cell is directly a navigation cell and one
-compiled geodesic/navigation program serves every scene. Procedural houses are named
-``house-<seed>`` (acejax.tasks.navigation.scene_key); view points are computed lazily per
+compiled geodesic/navigation program serves every scene. View points are computed lazily per
 object, since only goal and evidence objects need them.
+
+Scene keys resolve, in this order, through ``meshes`` (key -> a
+:class:`~acejax.world.mesh_scene.MeshSceneSource`, a mesh path or
+:class:`~acejax.world.scene_files.SceneFiles`), through ``scene_dir`` (HM3D's layout,
+:func:`~acejax.world.scene_files.find_scene_files`), and as procedural houses ``house-<seed>``
+(acejax.tasks.navigation.scene_key). A mesh scene is one level of a scan in its level frame
+(:mod:`acejax.world.mesh_scene`). Every file is found before any is loaded, so a missing file
+fails at once, naming it.
+
+Device geometry (``geometry``): a run of procedural houses only renders with the box renderer
+(a ``BoxScene``); as soon as one scene is a mesh, every scene is packed into one Warp
+``MeshScene`` (houses triangulated), so one renderer serves the run.
 """
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
+from typing import Mapping
 
 import jax.numpy as jnp
 import numpy as np
@@ -18,7 +31,10 @@ from acejax.config import SimConfig
 from acejax.render.types import BoxScene, pack_scenes
 from acejax.world.grid import GridSpec
 from acejax.world.house import generate_house
+from acejax.world.mesh import house_mesh
+from acejax.world.mesh_scene import MeshLevel, MeshSceneSource
 from acejax.world.navgrid import NavGrid, navgrid
+from acejax.world.scene_files import SceneFiles, find_scene_files, scene_files
 from acejax.world.types import House
 from acejax.world.viewpoints import object_view_points
 
@@ -27,13 +43,18 @@ class SceneKeyError(ValueError):
     """A scene key names no scene this run can build."""
 
 
+def is_procedural(key: str) -> bool:
+    prefix, _, seed = key.partition("-")
+    return prefix == "house" and seed.isdigit()
+
+
 def house_for_key(key: str) -> House:
     """The procedural house a scene key names (``house-<seed>``)."""
-    prefix, _, seed = key.partition("-")
-    if prefix != "house" or not seed.isdigit():
-        raise SceneKeyError(f"scene {key!r}: only procedural houses ('house-<seed>') can be "
-                            "simulated here; real HM3D scenes need their mesh files")
-    return generate_house(int(seed))
+    if not is_procedural(key):
+        raise SceneKeyError(f"scene {key!r}: not a procedural house ('house-<seed>'); a real "
+                            "scene needs its mesh files (SceneBank meshes= or scene_dir=, "
+                            "acejax run --scene-dir)")
+    return generate_house(int(key.partition("-")[2]))
 
 
 def map_grid_spec(house: House, sim: SimConfig) -> GridSpec:
@@ -45,9 +66,13 @@ def map_grid_spec(house: House, sim: SimConfig) -> GridSpec:
 
 @dataclass
 class Scene:
+    """key; house: ground truth (a procedural house, or a mesh level's record); nav: NavGrid
+    on the map grid; level: the MeshLevel of a mesh scene (None for procedural houses)."""
+
     key: str
     house: House
     nav: NavGrid
+    level: MeshLevel | None = None
     _view_points: dict = field(default_factory=dict)
 
     def snap(self, xy) -> np.ndarray:
@@ -62,6 +87,9 @@ class Scene:
         out = []
         for i in instance_ids:
             i = int(i)
+            if self.level is not None:
+                out.append(self.level.view_point_cells(i))
+                continue
             if i not in self._view_points:
                 self._view_points[i] = object_view_points(self.house, i, self.nav)
             out.append(self._view_points[i])
@@ -71,27 +99,75 @@ class Scene:
 class SceneBank:
     """Scenes by key, with their device arrays.
 
-    boxes:     BoxScene [S, K_max] for the box renderer.
+    geometry:  the run's scenes for the renderer: BoxScene [S, K_max] (procedural houses only)
+               or MeshScene [S] (any mesh scene in the run; see the module docstring).
+    boxes:     the BoxScene when ``geometry`` is one, else None.
     reachable: bool [S, nx, ny], each scene's start component on the map grid.
     bounds_lo, bounds_hi: f32 [S, 3] scene bounds (for init_map).
+
+    meshes: key -> MeshSceneSource | SceneFiles | mesh path, for keys that are mesh scenes;
+    scene_dir: a folder of scans (HM3D layout) for keys neither in ``meshes`` nor procedural.
     """
 
-    def __init__(self, keys, sim: SimConfig = SimConfig()):
+    def __init__(self, keys, sim: SimConfig = SimConfig(), *,
+                 meshes: Mapping[str, MeshSceneSource | SceneFiles | str | os.PathLike] | None = None,
+                 scene_dir: str | os.PathLike | None = None):
         self.sim = sim
         self.keys = list(dict.fromkeys(keys))
         if not self.keys:
             raise SceneKeyError("a run needs at least one scene")
         self.index = {k: s for s, k in enumerate(self.keys)}
+        sources = self._resolve(dict(meshes or {}), scene_dir)
         self.scenes = []
         for k in self.keys:
-            house = house_for_key(k)
-            nav = navgrid(house, radius_m=sim.agent_radius_m, cell_m=sim.map.voxel_m,
-                          spec=map_grid_spec(house, sim))
-            self.scenes.append(Scene(k, house, nav))
-        self.boxes: BoxScene = pack_scenes([s.house.boxes for s in self.scenes])
+            src = sources.get(k)
+            if src is None:
+                house = house_for_key(k)
+                nav = navgrid(house, radius_m=sim.agent_radius_m, cell_m=sim.map.voxel_m,
+                              spec=map_grid_spec(house, sim))
+                self.scenes.append(Scene(k, house, nav))
+                continue
+            if isinstance(src, SceneFiles):
+                src = MeshSceneSource(src.load())
+            level = MeshLevel(src, extent_m=sim.map.grid_xy * sim.map.voxel_m,
+                              cell_m=sim.map.voxel_m, radius_m=sim.agent_radius_m,
+                              camera_height_m=sim.camera.height_m, name=k)
+            self.scenes.append(Scene(k, level.house, level.nav, level))
+        if any(s.level is not None for s in self.scenes):
+            from acejax.render.mesh import pack_meshes
+            self.geometry = pack_meshes([s.level.mesh if s.level is not None
+                                         else house_mesh(s.house) for s in self.scenes])
+            self.boxes = None
+        else:
+            self.geometry = self.boxes = pack_scenes([s.house.boxes for s in self.scenes])
         self.reachable = jnp.asarray(np.stack([s.nav.reachable for s in self.scenes]))
         self.bounds_lo = np.stack([np.asarray(s.house.bounds[0], np.float32) for s in self.scenes])
         self.bounds_hi = np.stack([np.asarray(s.house.bounds[1], np.float32) for s in self.scenes])
+
+    def _resolve(self, meshes: dict, scene_dir) -> dict:
+        """key -> MeshSceneSource | SceneFiles (checked to exist) for every mesh key; raises
+        before anything is loaded."""
+        out = {}
+        for k in self.keys:
+            if k in meshes:
+                v = meshes[k]
+                out[k] = v if isinstance(v, MeshSceneSource) else scene_files(v).check()
+            elif scene_dir is not None and not is_procedural(k):
+                out[k] = find_scene_files(k, scene_dir).check()
+            elif not is_procedural(k):
+                house_for_key(k)  # raises SceneKeyError naming the key
+        return out
+
+    @property
+    def renderer(self) -> str:
+        """"box" or "mesh": which renderer ``geometry`` is for."""
+        return "box" if isinstance(self.geometry, BoxScene) else "mesh"
+
+    def close(self) -> None:
+        """Free the Warp meshes of a mesh ``geometry`` (no render may follow)."""
+        if self.renderer == "mesh":
+            from acejax.render.mesh import release_meshes
+            release_meshes(self.geometry)
 
     def __getitem__(self, key: str) -> Scene:
         try:

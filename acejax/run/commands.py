@@ -1,4 +1,7 @@
-"""Evaluate a suite: ``acejax run --suite NAME``; results in DIR (episodes.jsonl, summary)."""
+"""Evaluate a suite: ``acejax run --suite NAME``; results in DIR (episodes.jsonl, summary).
+
+``--suite files --episodes-file PATH [--scene-dir DIR]`` evaluates real episode files (A-EQA,
+GOAT-Bench, HM3D-OVON) over their scans (acejax.tasks.suites.suite_from_files)."""
 
 from __future__ import annotations
 
@@ -13,7 +16,14 @@ from acejax.config import CameraConfig, ConfigError, SimConfig
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--suite", required=True, help="suite name (acejax.tasks.suites.SUITES)")
+    p.add_argument("--suite", required=True,
+                   help="suite name (acejax.tasks.suites.SUITES), or 'files' with --episodes-file")
+    p.add_argument("--episodes-file", action="append", default=None, metavar="PATH",
+                   help="--suite files: an A-EQA / GOAT-Bench / HM3D-OVON episode file or a "
+                        "folder of them (repeatable)")
+    p.add_argument("--scene-dir", default=None, metavar="DIR",
+                   help="--suite files: folder of the scans (HM3D layout: <id>.basis.glb, "
+                        "<id>.semantic.glb + <id>.semantic.txt, in subfolders too)")
     p.add_argument("--methods", default="ace,baseline-2",
                    help="comma-separated configurations (acejax.run.methods.METHODS)")
     p.add_argument("--vlm", default="sim", help="sim[:strong|medium|weak] or openai")
@@ -37,7 +47,7 @@ def build_queue(vlm: str, bank, model, base_url, seed: int, cache):
     OpenAI-compatible server (key from $OPENAI_API_KEY; checked before any work)."""
     from acejax.perception.queue import VLMQueue
     from acejax.perception.render_keys import SceneRenderer
-    renderer = SceneRenderer(bank.houses())
+    renderer = SceneRenderer(bank.houses(), geometry=bank.geometry)
     kind, _, strength = vlm.partition(":")
     if kind == "sim":
         from acejax.perception.simulated import SimulatedVLM
@@ -80,21 +90,28 @@ def write_summary(out: Path, records: list[dict]) -> list[dict]:
 
 
 def write_plots(out: Path, bank, records: list[dict]) -> None:
-    from acejax.world.topdown import draw_path, render_topdown, write_png
+    from acejax.world.topdown import draw_path, render_grid_topdown, render_topdown, write_png
     plots = out / "plots"
     plots.mkdir(exist_ok=True)
     for r in records:
         scene = bank[r["scene"]]
-        img = draw_path(render_topdown(scene.house, scene.nav), scene.house, r["trajectory"])
+        draw = render_topdown if scene.level is None else render_grid_topdown
+        img = draw_path(draw(scene.house, scene.nav), scene.house, r["trajectory"])
         write_png(plots / (r["job_id"].replace("/", "__") + ".png"), img)
 
 
 def main(args) -> int:
     from acejax.run.driver import Evaluator, RunSettings
-    from acejax.tasks.suites import SUITES, build_suite
+    from acejax.tasks.suites import FILES_SUITE, SUITES, build_suite, suite_from_files
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
-    if args.suite not in SUITES:
-        raise SystemExit(f"acejax run: unknown suite {args.suite!r}; known: {', '.join(SUITES)}")
+    if args.suite == FILES_SUITE:
+        if not args.episodes_file:
+            raise SystemExit("acejax run: --suite files needs --episodes-file PATH")
+    elif args.suite not in SUITES:
+        raise SystemExit(f"acejax run: unknown suite {args.suite!r}; known: "
+                         f"{', '.join(SUITES)}, {FILES_SUITE}")
+    elif args.episodes_file or args.scene_dir:
+        raise SystemExit("acejax run: --episodes-file / --scene-dir go with --suite files")
     if args.batch < 1:
         raise SystemExit("acejax run: --batch must be >= 1")
     from acejax.run.methods import method
@@ -105,7 +122,18 @@ def main(args) -> int:
         raise SystemExit(f"acejax run: {out}/episodes.jsonl exists; pass --resume or another --out")
     t0 = time.time()
     sim = SimConfig(camera=CameraConfig(width=args.resolution, height=args.resolution))
-    suite = build_suite(args.suite, sim)
+    if args.suite == FILES_SUITE:
+        from acejax.tasks.loaders import EpisodeFileError
+        from acejax.tasks.suites import SuiteError
+        from acejax.world.mesh import SceneFileError
+        try:
+            suite = suite_from_files(args.episodes_file, scene_dir=args.scene_dir, sim=sim)
+        except (EpisodeFileError, SceneFileError, SuiteError) as e:
+            raise SystemExit(f"acejax run: {e}") from None
+        for why in suite.dropped:
+            sys.stderr.write(f"acejax run: left out {why}\n")
+    else:
+        suite = build_suite(args.suite, sim)
     out.mkdir(parents=True, exist_ok=True)
     queue = build_queue(args.vlm, suite.bank, args.model, args.base_url, args.seed,
                         args.cache or out / "vlm-cache.sqlite")

@@ -24,23 +24,35 @@ from acejax.mapping.state import MapState
 from acejax.mapping.step import map_step
 from acejax.render.box import render_boxes
 from acejax.render.camera import camera_intrinsics, panorama_yaws
+from acejax.render.mesh import MeshScene, render_mesh
 from acejax.render.renderer import panorama_poses
 from acejax.render.types import BoxScene, Obs
 from acejax.run.navigate import heading, max_moves_for, walk
 from acejax.world.geodesic import distance_field
 
 
+def render(scene: BoxScene | MeshScene, scene_idx: jax.Array, T_c2w: jax.Array, K: jax.Array,
+           width: int, height: int) -> Obs:
+    """The renderer of ``scene``'s type: boxes (pure JAX) or triangle meshes (Warp BVH). The
+    choice is made on the pytree's type, i.e. once per trace."""
+    if isinstance(scene, MeshScene):
+        return render_mesh(scene, scene_idx, T_c2w, K, width, height)
+    return render_boxes(scene, scene_idx, T_c2w, K, width, height)
+
+
 @partial(jax.jit, static_argnames=("cam",), donate_argnums=(1,))
-def observe(boxes: BoxScene, maps: MapState, scene_idx: jax.Array, pose: jax.Array,
-            coverage_range_m: jax.Array, cam: CameraConfig) -> tuple[Obs, MapState, Frontiers]:
+def observe(geometry: BoxScene | MeshScene, maps: MapState, scene_idx: jax.Array,
+            pose: jax.Array, coverage_range_m: jax.Array,
+            cam: CameraConfig) -> tuple[Obs, MapState, Frontiers]:
     """Capture the panorama at each slot's pose and update its map (Algorithm 1 lines 3-5).
 
-    boxes: the run's scenes; maps: MapState [B] (donated); scene_idx i32 [B]; pose f32 [B, 3]
-    (x, y, yaw); coverage_range_m f32 [B] (per-slot, Eq. 21). Returns Obs [B, V], the updated
-    maps and Frontiers [B, M] with κ (Eq. 22).
+    geometry: the run's scenes (``SceneBank.geometry``: BoxScene or MeshScene); maps: MapState
+    [B] (donated); scene_idx i32 [B]; pose f32 [B, 3] (x, y, yaw); coverage_range_m f32 [B]
+    (per-slot, Eq. 21). Returns Obs [B, V], the updated maps and Frontiers [B, M] with κ
+    (Eq. 22).
     """
     T = panorama_poses(pose, cam)
-    obs = render_boxes(boxes, scene_idx, T, camera_intrinsics(cam), cam.width, cam.height)
+    obs = render(geometry, scene_idx, T, camera_intrinsics(cam), cam.width, cam.height)
     maps, fr = jax.vmap(map_step)(maps, obs, pose, coverage_range_m)
     return obs, maps, fr
 
@@ -57,7 +69,11 @@ def _target_sources(reachable: jax.Array, origin_xy: jax.Array, cell_m: float,
     d2 = (cx - target_xy[0]) ** 2 + (cy - target_xy[1]) ** 2
     d2 = jnp.where(reachable, d2, jnp.inf)
     near = d2 <= radius_m ** 2
-    nearest = (d2 == jnp.min(d2)) & jnp.isfinite(d2)
+    # A tolerance, not ==: XLA may evaluate d2 once inside the min's fusion and once for the
+    # comparison with different rounding, and then no cell equals the minimum (seen under
+    # jit(vmap) on the CPU for B >= 2: no sources, so no slot moved).
+    lowest = jnp.min(d2)
+    nearest = (d2 <= lowest + 1e-6 * (1.0 + lowest)) & jnp.isfinite(d2)
     return jnp.where(jnp.any(near), near, nearest)
 
 

@@ -300,7 +300,7 @@ class Evaluator:
         st = self.state
         t = jnp.asarray([s.t if s else 0 for s in self.slots], jnp.int32)
         cov = st.params.coverage_range_m
-        obs, maps, fr = device.observe(self.bank.boxes, st.maps, st.scene, st.pose, cov,
+        obs, maps, fr = device.observe(self.bank.geometry, st.maps, st.scene, st.pose, cov,
                                        self.sim.camera)
         objects, snapshots, det = device.remember(self.labels, st.objects, st.snapshots, obs,
                                                   st.scene, st.pose, t, self.sim.camera.views)

@@ -1,4 +1,5 @@
-"""Named suites with fixed seeds: the episodes a run evaluates.
+"""Named suites with fixed seeds: the episodes a run evaluates, and suites read from episode
+files over real scans (:func:`suite_from_files`).
 
 ``demo*`` suites are small enough for CI and the README (minutes on 2 CPU cores: they also cap
 each (sub)task at 20 decision steps instead of the protocol's 50); the others are at the scale
@@ -9,15 +10,24 @@ not overlap), so no two suites share a scene.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import dataclasses
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
 
 from acejax.config import SimConfig
-from acejax.run.bank import SceneBank
+from acejax.run.bank import SceneBank, is_procedural
 from acejax.tasks.eqa import generate_suite
-from acejax.tasks.episodes import EQAQuestion, NavEpisode
-from acejax.tasks.loaders import parse_goat_scene, parse_ovon
-from acejax.tasks.navigation import goat_scene, ovon_episodes, scene_key
+from acejax.tasks.episodes import EQAQuestion, Goal, NavEpisode
+from acejax.tasks.loaders import (EpisodeFileError, load_aeqa, parse_goat_scene, parse_ovon,
+                                  read_json)
+from acejax.tasks.navigation import goat_scene, instance_id_of, ovon_episodes, scene_key
 from acejax.world.house import generate_house
+from acejax.world.mesh_navgrid import SNAP_M
+from acejax.world.mesh_scene import (MeshSceneSource, group_levels, start_floor_heights,
+                                     to_level_frame)
+from acejax.world.scene_files import SceneFiles, find_scene_files, scene_files
 
 
 class SuiteError(ValueError):
@@ -76,6 +86,7 @@ class Suite:
     questions: list[EQAQuestion]
     ovon: list[NavEpisode]
     goat: list[NavEpisode]
+    dropped: list[str] = field(default_factory=list)  # episodes a file suite could not use, why
 
     def __len__(self) -> int:
         return len(self.questions) + len(self.ovon) + len(self.goat)
@@ -123,3 +134,148 @@ def build_suite(name: str, sim: SimConfig = SimConfig()) -> Suite:
 def _vps(scene):
     from acejax.world.viewpoints import view_points
     return view_points(scene.house, scene.nav)
+
+
+# ---------------------------------------------------------------------------------------------
+# suites from episode files over real scans
+
+FILES_SUITE = "files"
+
+
+def _episode_files(paths) -> list[Path]:
+    out = []
+    for p in paths:
+        p = Path(p)
+        if p.is_dir():
+            found = sorted(q for q in p.iterdir() if q.name.endswith((".json", ".json.gz")))
+            if not found:
+                raise EpisodeFileError(p, "<folder>", "holds no .json or .json.gz episode file")
+            out += found
+        elif p.is_file():
+            out.append(p)
+        else:
+            raise EpisodeFileError(p, "<file>", "no such file or folder")
+    return out
+
+
+def read_episode_files(paths) -> tuple[list[EQAQuestion], list[NavEpisode], list[NavEpisode]]:
+    """(A-EQA questions, OVON episodes, GOAT episodes) of episode files and folders of them
+    (the schema is told from the content: a list of questions, ``goals_by_category`` or
+    ``goals`` with task lists)."""
+    questions, ovon, goat = [], [], []
+    for path in _episode_files(paths):
+        data = read_json(path)
+        if isinstance(data, list):
+            questions += load_aeqa(path)
+        elif isinstance(data, dict) and "goals_by_category" in data:
+            ovon += parse_ovon(data, path)
+        elif isinstance(data, dict) and "goals" in data:
+            goat += parse_goat_scene(data, path)
+        else:
+            raise EpisodeFileError(path, "<root>", "neither an A-EQA question list, an "
+                                   "HM3D-OVON file (goals_by_category) nor a GOAT-Bench scene "
+                                   "file (goals)")
+    return questions, ovon, goat
+
+
+def _goal_categories(episodes: list[NavEpisode]) -> dict[int, str]:
+    """instance id -> the goal category the episode files name it by."""
+    out = {}
+    for ep in episodes:
+        for g in ep.goals:
+            for name in g.instance_ids:
+                try:
+                    out[instance_id_of(name)] = g.category
+                except ValueError:
+                    continue
+    return out
+
+
+def _shift_goal(g: Goal, dz: float) -> Goal:
+    pose = None
+    if g.image_pose is not None:
+        (x, y, z), yaw = g.image_pose
+        pose = ((x, y, z - dz), yaw)
+    return dataclasses.replace(g, positions=to_level_frame(g.positions, dz),
+                               view_points=to_level_frame(g.view_points, dz), image_pose=pose)
+
+
+def _into_level(e, key: str, dz: float):
+    """An episode or question moved onto scene ``key`` and into its level frame."""
+    start = to_level_frame(e.start_position, dz)
+    if isinstance(e, EQAQuestion):
+        return dataclasses.replace(e, scene_id=key, start_position=start)
+    return dataclasses.replace(e, scene_id=key, start_position=start,
+                               goals=tuple(_shift_goal(g, dz) for g in e.goals))
+
+
+def suite_from_files(episode_paths, scene_dir=None, scenes=None,
+                     sim: SimConfig = SimConfig(), budget: int = 50) -> Suite:
+    """The suite of real episode files (A-EQA question JSON, GOAT-Bench scene JSON,
+    HM3D-OVON JSON(.gz); files or folders of them) over their scans.
+
+    Each scene named by an episode resolves through ``scenes`` (scene key -> mesh path or
+    SceneFiles), then ``scene_dir`` (HM3D's layout, ``acejax.world.scene_files``); keys
+    ``house-<seed>`` with no file are procedural houses. Every file is checked to exist before
+    any is loaded. A scan whose episodes start on several floors becomes one scene per level,
+    keyed ``<scene>:L<k>`` (k = 0 the lowest); episodes move into their level's frame
+    (``acejax.world.mesh_scene``). Episodes that start with no floor under them or farther
+    than 0.5 m from any navigable cell are left out, listed in ``Suite.dropped``.
+    """
+    questions, ovon, goat = read_episode_files(episode_paths)
+    tasks = [("eqa", q) for q in questions] + [("ovon", e) for e in ovon] + [("goat", e) for e in goat]
+    if not tasks:
+        raise SuiteError(f"episode files {list(map(str, episode_paths))}: no episodes")
+    scenes = dict(scenes or {})
+    files: dict[str, SceneFiles] = {}
+    for key in dict.fromkeys(e.scene_id for _, e in tasks):
+        if key in scenes:
+            files[key] = scene_files(scenes[key]).check()
+        elif scene_dir is not None and not is_procedural(key):
+            files[key] = find_scene_files(key, scene_dir).check()
+        elif not is_procedural(key):
+            raise SuiteError(f"scene {key!r} of the episode files: no mesh given (pass "
+                             "--scene-dir DIR or a scenes mapping)")
+        elif scene_dir is not None:
+            try:  # an exported procedural house may lie in the folder; else it is generated
+                files[key] = find_scene_files(key, scene_dir).check()
+            except ValueError:
+                pass
+    dropped: list[str] = []
+    sources: dict[str, MeshSceneSource] = {}
+    placed: list[tuple[str, object]] = []
+    for key in dict.fromkeys(e.scene_id for _, e in tasks):
+        mine = [(t, e) for t, e in tasks if e.scene_id == key]
+        if key not in files:
+            placed += mine
+            continue
+        mesh = files[key].load()
+        starts = np.stack([np.asarray(e.start_position, np.float64) for _, e in mine])
+        level, heights = group_levels(start_floor_heights(mesh, starts))
+        cats = _goal_categories([e for t, e in mine if t != "eqa"])
+        for k, z in enumerate(heights):
+            lkey = key if len(heights) == 1 else f"{key}:L{k}"
+            members = [m for m, lv in zip(mine, level) if lv == k]
+            sources[lkey] = MeshSceneSource(mesh, starts[level == k], float(z), cats)
+            placed += [(t, _into_level(e, lkey, float(z))) for t, e in members]
+        dropped += [f"{_episode_name(t, e)}: no floor under the start {np.round(e.start_position, 3).tolist()}"
+                    for (t, e), lv in zip(mine, level) if lv < 0]
+    bank = SceneBank(list(dict.fromkeys(e.scene_id for _, e in placed)), sim, meshes=sources)
+    kept = []
+    for t, e in placed:
+        sc = bank[e.scene_id]
+        near = np.linalg.norm(sc.snap(e.start_position[:2]) - np.asarray(e.start_position[:2]))
+        if sc.level is not None and near > SNAP_M:
+            dropped.append(f"{_episode_name(t, e)}: start {near:.2f} m from the navigable area")
+            continue
+        kept.append((t, e))
+    if not kept:
+        raise SuiteError("no episode of the files can be simulated: " + "; ".join(dropped[:5]))
+    name = ", ".join(str(p) for p in episode_paths)
+    spec = SuiteSpec(f"episodes of {name}", budget_eqa=budget, budget_goal=budget)
+    by = lambda kind: [e for t, e in kept if t == kind]
+    return Suite(FILES_SUITE, spec, bank, by("eqa"), by("ovon"), by("goat"), dropped)
+
+
+def _episode_name(task: str, e) -> str:
+    return f"{task} {e.question_id}" if task == "eqa" else f"{task} {e.scene_id}/{e.episode_id}"

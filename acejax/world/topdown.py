@@ -121,6 +121,27 @@ def render_topdown(house: House, nav: NavGrid | None = None, px_per_m: float = 4
     return img
 
 
+def render_grid_topdown(house: House, nav: NavGrid, px_per_m: float = 40.0) -> np.ndarray:
+    """RGB uint8 image [H, W, 3] of a scene known only by its navigable grid (a mesh scan):
+    floor cells light, obstacles on the floor dark, the reachable area tinted, the start
+    marked; same canvas as :func:`render_topdown`, so :func:`draw_path` draws on it."""
+    lo, hi = house.bounds
+    cv = _Canvas(lo[:2], hi[:2], px_per_m)
+    img = np.full((cv.h, cv.w, 3), BACKGROUND, np.uint8)
+    spec = nav.spec
+    colours = ((nav.floor & ~nav.navigable, WALL), (nav.navigable, (226, 226, 226)),
+               (nav.reachable, (200, 226, 200)))
+    for mask, colour in colours:
+        for i, j in zip(*np.nonzero(mask)):
+            x0 = spec.origin[0] + i * spec.cell_m
+            y0 = spec.origin[1] + j * spec.cell_m
+            a, c = cv.rect((x0, y0), (x0 + spec.cell_m, y0 + spec.cell_m))
+            cv2.rectangle(img, a, c, colour, -1)
+    sx, sy = cv.px(*house.start_xy)
+    cv2.circle(img, (sx, sy), max(4, int(0.25 * px_per_m)), (220, 30, 30), -1)
+    return img
+
+
 def _draw_labels(img, house, cv, px_per_m):
     taken: list[tuple[int, int, int, int]] = []
 
