@@ -1,8 +1,8 @@
 """Warp kernel: line of sight along segments through a BVH mesh (``wp.mesh_query_ray``).
 
 Segment n runs from ``p0[n]`` to ``p1[n]`` and looks for instance ``target[n]``. It is *clear*
-when the first surface it meets, skipping faces marked ``see_through`` (floors and ceilings,
-which cannot cut a sight line in a single-level scene), belongs to the target, or when nothing
+when the first surface it meets, skipping faces marked ``see_through`` (the floor the target
+stands on, which a sight line may graze), belongs to the target, or when nothing
 is met before the segment's end (``end_slack_m`` short of it: a target point on the surface
 itself). Host-side use (numpy in, numpy out) for ground-truth view points.
 """

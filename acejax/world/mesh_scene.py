@@ -39,7 +39,7 @@ import numpy as np
 from acejax.world.category_names import canonical_category, is_walkable
 from acejax.world.grid import GridSpec
 from acejax.world.mesh import SceneFileError, SceneMesh
-from acejax.world.mesh_navgrid import NavGridError, floor_heights, mesh_navgrid
+from acejax.world.mesh_navgrid import FLOOR_TOL_M, NavGridError, floor_heights, mesh_navgrid
 from acejax.world.mesh_raster import triangles, unit_normals
 from acejax.world.mesh_viewpoints import SightMesh, mesh_object_view_points
 from acejax.world.navgrid import NavGrid
@@ -49,7 +49,6 @@ from acejax.world.viewpoints import ViewPoints
 LEVEL_GAP_M = 0.5  # starts whose floors differ by more than this are on different levels
 BOUNDS_MARGIN_M = 1.0  # the level's xy bounds: the reachable area plus this
 START_PROBE_M = 0.3  # a start's floor is searched from this above the start down
-SEE_THROUGH = ("floor", "ceiling")
 
 
 class MeshSceneError(SceneFileError):
@@ -96,9 +95,11 @@ def group_levels(floor_z: np.ndarray, gap_m: float = LEVEL_GAP_M) -> tuple[np.nd
     return label, heights
 
 
-def dominant_floor_z(mesh: SceneMesh, bin_m: float = 0.1) -> float:
-    """The height (file frame) holding the most upward-facing horizontal area: the main floor
-    of a scan given without episode starts."""
+def dominant_floor_z(mesh: SceneMesh, bin_m: float = 0.1, slab_m: float = 0.3) -> float:
+    """The floor (file frame) of a scan given without episode starts: the lowest height band
+    holding at least half as much horizontal area as the largest one (floors and ceilings
+    have about the same area; the lowest such band is the ground floor), moved up to the
+    highest such band within ``slab_m`` (the top of a floor slab, not its underside)."""
     tri = triangles(mesh.vertices, mesh.faces)
     n, area = unit_normals(tri)
     flat = np.abs(n[:, 2]) >= 0.9
@@ -107,9 +108,11 @@ def dominant_floor_z(mesh: SceneMesh, bin_m: float = 0.1) -> float:
     z = tri[flat, :, 2].mean(1)
     k = np.floor(z / bin_m).astype(np.int64)
     ks, inv = np.unique(k, return_inverse=True)
-    best = int(np.argmax(np.bincount(inv, weights=area[flat])))
-    sel = inv == best
-    return float(np.median(z[sel]))
+    per_bin = np.bincount(inv, weights=area[flat])
+    big = np.flatnonzero(per_bin >= 0.5 * per_bin.max())
+    low = big[0]
+    top = max(b for b in big if (ks[b] - ks[low]) * bin_m <= slab_m + 1e-9)
+    return float(np.median(z[inv == top]))
 
 
 def to_level_frame(xyz, floor_z: float) -> np.ndarray:
@@ -220,10 +223,14 @@ class MeshLevel:
                 for i in set(np.unique(mesh.face_instance).tolist()) if i >= 0}
         fi = mesh.face_instance
         walk_ids = np.array([i for i, c in cats.items() if is_walkable(c)], np.int64)
-        see_ids = np.array([i for i, c in cats.items() if canonical_category(c) in SEE_THROUGH],
-                           np.int64)
+        floor_ids = np.array([i for i, c in cats.items() if canonical_category(c) == "floor"],
+                             np.int64)
         walkable = np.isin(fi, walk_ids)
-        self._see_through = np.isin(fi, see_ids)
+        # Sight lines pass through this level's own floor (targets resting on it touch it, as
+        # for boxes) but not through other levels' floors or any ceiling: an object on another
+        # storey is out of sight.
+        near_floor = np.abs(v[mesh.faces][..., 2]).max(1) <= FLOOR_TOL_M
+        self._see_through = np.isin(fi, floor_ids) & near_floor
         nav, cells = self._navgrid(v, mesh.faces, starts, walkable, extent_m, cell_m, radius_m,
                                    height_m)
         self.nav, self.start_cells = nav, cells

@@ -6,8 +6,8 @@ line of sight to one of the instance's target points.
 
 Target points are the centroids of the instance's largest faces, of its highest face and of
 the face nearest its centre: points on its surface, so a sight line is clear when the first
-surface it meets (floors and ceilings excepted, as for boxes) is the instance itself
-(``kernels.segment_visibility``, a Warp BVH query on the CPU).
+surface it meets (the level's own floor excepted, as floors are for boxes) is the instance
+itself (``kernels.segment_visibility``, a Warp BVH query on the CPU).
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ class SightMesh:
     """A level mesh's BVH (Warp, CPU) with the per-face data line-of-sight queries need.
 
     vertices [V, 3], faces [F, 3] in the level's frame; face_instance [F] int32;
-    see_through [F] bool (floor and ceiling faces)."""
+    see_through [F] bool (faces that never block a sight line: the level's floor)."""
 
     def __init__(self, vertices, faces, face_instance, see_through, device: str = "cpu"):
         self.vertices = np.asarray(vertices, np.float32)

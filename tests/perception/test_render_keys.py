@@ -120,3 +120,24 @@ def test_unknown_scene_and_bad_config():
         SceneRenderer({})
     with pytest.raises(RenderKeyError):
         SceneRenderer({"has space": H.house()})
+
+
+def test_mesh_geometry_renders_the_same_views():
+    """Keys of a mesh scene render through Warp (geometry=MeshScene) and show what the box
+    renderer shows of the same house: same ids, depth and colours on almost every pixel."""
+    from acejax.render.mesh import pack_meshes, release_meshes
+    from acejax.world.mesh import house_mesh
+    scene = pack_meshes([house_mesh(H.house())])
+    try:
+        mesh = SceneRenderer({H.SCENE: H.house()}, geometry=scene)
+        keys = [k.with_crop(None) for k in H.tour(3, size=96)]
+        got, want = mesh.render(keys, size=None), H.renderer().render(keys, size=None)
+        for a, b in zip(got, want):
+            assert a.instance.shape == (96, 96)
+            assert np.mean(a.instance == b.instance) >= 0.99
+            hit = b.depth > 0
+            assert np.median(np.abs(a.depth[hit] - b.depth[hit])) < 1e-3
+        with pytest.raises(RenderKeyError, match="holds 1 scenes for 2 houses"):
+            SceneRenderer({"a": H.house(), "b": H.house()}, geometry=scene)
+    finally:
+        release_meshes(scene)

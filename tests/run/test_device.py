@@ -60,3 +60,24 @@ def test_observe_then_navigate(bank):
     field = np.asarray(geodesic_to(bank.reachable, idx, jnp.asarray(src), cell_m=0.1))
     start_cell = s0.spec.to_cell(starts[0])
     assert np.isclose(field[0][start_cell[0], start_cell[1]] - float(remaining[0]), w[0], atol=1e-4)
+
+
+@pytest.mark.parametrize("target_xy", [(2.95, 0.45), (2.93, 0.41)])
+def test_navigate_is_the_same_for_every_batch_size(target_xy):
+    """A slot's move does not depend on the other slots (regression: under jit(vmap) at B=2
+    the nearest-cell sources of an exact-target goal came out empty and no slot moved)."""
+    bank = SceneBank(["house-2"], SIM)
+    sc = bank.scenes[0]
+    start, goal = sc.snap([2.6, -1.2]), np.asarray(target_xy, np.float32)
+    maps = _origins(bank, np.zeros(3, np.int64))
+    outs = []
+    for B in (1, 2, 3):
+        pose = jnp.asarray(np.tile([start[0], start[1], 0.0], (B, 1)), jnp.float32)
+        out = navigate(bank.reachable, jnp.zeros(B, jnp.int32), maps.origin[:B, :2], pose,
+                       jnp.asarray(np.tile(goal, (B, 1))), jnp.zeros(B),
+                       jnp.asarray([True] + [False] * (B - 1)), cell_m=0.1, step_length_m=1.0)
+        outs.append([np.asarray(o)[0] for o in out])
+    assert outs[0][1] > 0.8
+    for o in outs[1:]:
+        np.testing.assert_array_equal(o[0], outs[0][0])
+        assert o[1] == outs[0][1] and o[2] == outs[0][2]
