@@ -22,7 +22,7 @@ import numpy as np
 
 from acejax.world.grid import GridSpec
 
-MAX_PAIRS = 1 << 21  # (polygon, cell) pairs per chunk
+MAX_PAIRS = 1 << 19  # (polygon, cell) pairs per chunk (bounds memory: ~100 MB of temporaries)
 
 
 def triangles(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
@@ -145,8 +145,16 @@ def near_mask(spec: GridSpec, poly: np.ndarray, count: np.ndarray, radius: float
     big = np.where(used[..., None], poly[..., :2], np.inf)
     small = np.where(used[..., None], poly[..., :2], -np.inf)
     lo, hi = big.min(1), small.max(1)
+    r2 = radius * radius
     for rows, i, j in cells_near(spec, lo, hi, radius):
+        # skip cells already marked, and pairs whose bounding box is out of reach: in a
+        # dense scan many small triangles share each cell
         px, py = cell_centres(spec, i, j)
+        dx = np.maximum(np.maximum(lo[rows, 0] - px, px - hi[rows, 0]), 0.0)
+        dy = np.maximum(np.maximum(lo[rows, 1] - py, py - hi[rows, 1]), 0.0)
+        bd2 = dx * dx + dy * dy
+        todo = ~out[i, j] & ((bd2 < r2) if strict else (bd2 <= r2))
+        rows, i, j, px, py = rows[todo], i[todo], j[todo], px[todo], py[todo]
         d = polygon_distance(px, py, poly[rows], count[rows])
         hit = d < radius if strict else d <= radius
         out[i[hit], j[hit]] = True
