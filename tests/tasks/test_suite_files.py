@@ -117,3 +117,52 @@ def test_run_command_checks_its_file_arguments(files, tmp_path):
               "--scene-dir", str(tmp_path), "--out", out])
     with pytest.raises(SystemExit, match="go with --suite files"):
         main(["run", "--suite", "demo", "--scene-dir", str(tmp_path), "--out", out])
+
+
+def _write_obj(path, mesh):
+    """A labelled OBJ (one object ``instance_<id>`` per instance)."""
+    lines = [f"v {x:.5f} {y:.5f} {z:.5f}" for x, y, z in mesh.vertices]
+    for iid in np.unique(mesh.face_instance):
+        lines.append(f"o instance_{iid}")
+        lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in mesh.faces[mesh.face_instance == iid]]
+    path.write_text("\n".join(lines) + "\n")
+
+
+def test_a_two_storey_scan_becomes_one_scene_per_level(tmp_path):
+    """Episodes starting on two floors of one scan: scenes <key>:L0 and <key>:L1, each in its
+    own level frame (floor at z = 0), goal poses moved with them."""
+    from acejax.world.mesh import SceneMesh, house_mesh
+    house = generate_house(6)
+    nav = navgrid(house)
+    m = house_mesh(house)
+    up = m.vertices + np.array([0, 0, 3.0], np.float32)
+    two = SceneMesh(np.concatenate([m.vertices, up]), np.concatenate([m.faces, m.faces + len(up)]),
+                    np.concatenate([m.face_instance, m.face_instance + 1000]))
+    _write_obj(tmp_path / "T.obj", two)
+    data = goat_scene(house, nav, view_points(house, nav), n_episodes=2, seed=0)
+    data = {"episodes": data["episodes"], "goals": {k.replace(scene_key(house), "T.basis.glb"): v
+                                                    for k, v in data["goals"].items()}}
+    for e in data["episodes"]:
+        e["scene_id"] = "T.basis.glb"
+        e["tasks"] = [t for t in e["tasks"] if t[1] == "image"][:1] or e["tasks"][:1]
+    hab = np.asarray(data["episodes"][1]["start_position"])
+    data["episodes"][1]["start_position"] = (hab + [0, 3.0, 0]).tolist()  # y-up: 3 m higher
+    (tmp_path / "T.json").write_text(json.dumps(data))
+    suite = suite_from_files([tmp_path / "T.json"], scenes={"T.basis.glb": tmp_path / "T.obj"},
+                             sim=SIM)
+    try:
+        assert suite.bank.keys == ["T.basis.glb:L0", "T.basis.glb:L1"]
+        lo, hi = suite.goat
+        assert (lo.scene_id, hi.scene_id) == ("T.basis.glb:L0", "T.basis.glb:L1")
+        assert abs(lo.start_position[2]) < 0.1 and abs(hi.start_position[2]) < 0.1
+        assert suite.bank["T.basis.glb:L1"].level.floor_z == pytest.approx(3.0, abs=1e-5)
+        for ep in (lo, hi):
+            sc = suite.bank[ep.scene_id]
+            assert sc.nav.reachable[tuple(sc.nav.spec.to_cell(sc.snap(ep.start_position[:2])))]
+            g = ep.goals[0]
+            floor = float(house.bounds[0][2])  # the file's goal heights are above this
+            if g.image_pose is not None:  # goal poses move with the level
+                assert g.image_pose[0][2] == pytest.approx(floor + 1.25 - sc.level.floor_z, abs=1e-4)
+            np.testing.assert_allclose(g.view_points[:, 2], floor - sc.level.floor_z, atol=1e-4)
+    finally:
+        suite.bank.close()

@@ -102,3 +102,17 @@ def test_to_level_frame():
     p = np.array([[1.0, 2.0, 3.5], [0.0, 0.0, 3.0]])
     np.testing.assert_allclose(to_level_frame(p, 3.0), [[1.0, 2.0, 0.5], [0.0, 0.0, 0.0]])
     assert p[0, 2] == 3.5  # the input is not modified
+
+
+def test_grid_topdown_of_a_level(house):
+    from acejax.world.topdown import draw_path, render_grid_topdown
+    lvl = MeshLevel(MeshSceneSource(house_mesh(house), np.array([[*house.start_xy, 0.0]])),
+                    extent_m=EXTENT)
+    img = render_grid_topdown(lvl.house, lvl.nav, px_per_m=10.0)
+    lo, hi = lvl.house.bounds
+    assert img.shape == (int(np.ceil((hi[1] - lo[1]) * 10)) + 40, int(np.ceil((hi[0] - lo[0]) * 10)) + 40, 3)
+    reach = np.all(img == (200, 226, 200), -1).mean()
+    area = lvl.nav.reachable.sum() * 0.01 * 100 / (img.shape[0] * img.shape[1])
+    assert reach == pytest.approx(area, rel=0.25)
+    out = draw_path(img.copy(), lvl.house, [house.start_xy, house.start_xy + 1.0], px_per_m=10.0)
+    assert (out != img).any()
