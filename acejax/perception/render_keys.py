@@ -21,14 +21,14 @@ Canonical encoding (one line, fields in this order, ``crop`` optional)::
 Values are rounded when a key is built (positions to 0.1 mm, angles to 0.001°, crop to 1e-6),
 so a key names exactly the camera it renders and equal cameras give equal strings.
 
-:class:`SceneRenderer` holds the houses (packed once into one device ``BoxScene``, or given
-as the run's packed geometry: a Warp ``MeshScene`` for mesh scenes, rendered by
-``acejax.render.mesh``) and renders many keys in one device call per image shape, at prompt resolution by default
-(``images.prompt_shape``: longer side 360). A crop is rendered by its own camera (same pose,
-intrinsics narrowed to the window), so Crop+ of a 1280² source shows the detail a crop of the
-real 1280² image shows after resizing to 360. When the source has fewer pixels than the
-prompt image (a 128² key), the image is rendered at the source's resolution and scaled up
-(nearest for ids/depth, linear for colour): scaling adds no detail, and
+:class:`SceneRenderer` holds the houses (packed once into one device ``BoxScene``, or given as
+the run's packed geometry: a Warp ``MeshScene`` for mesh scenes, rendered by
+``acejax.render.mesh``) and renders many keys in one device call per image shape, at prompt
+resolution by default (``images.prompt_shape``: longer side 360). A crop is rendered by its own
+camera (same pose, intrinsics narrowed to the window), so Crop+ of a 1280² source shows the
+detail a crop of the real 1280² image shows after resizing to 360. When the source has fewer
+pixels than the prompt image (a 128² key), the image is rendered at the source's resolution and
+scaled up (nearest for ids/depth, linear for colour): scaling adds no detail, and
 ``RenderedView.source_scale`` (< 1) says so.
 """
 

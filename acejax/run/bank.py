@@ -110,7 +110,8 @@ class SceneBank:
     """
 
     def __init__(self, keys, sim: SimConfig = SimConfig(), *,
-                 meshes: Mapping[str, MeshSceneSource | SceneFiles | str | os.PathLike] | None = None,
+                 meshes: Mapping[str, MeshSceneSource | SceneFiles | str | os.PathLike]
+                 | None = None,
                  scene_dir: str | os.PathLike | None = None):
         self.sim = sim
         self.keys = list(dict.fromkeys(keys))

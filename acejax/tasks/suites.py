@@ -223,7 +223,8 @@ def suite_from_files(episode_paths, scene_dir=None, scenes=None,
     than 0.5 m from any navigable cell are left out, listed in ``Suite.dropped``.
     """
     questions, ovon, goat = read_episode_files(episode_paths)
-    tasks = [("eqa", q) for q in questions] + [("ovon", e) for e in ovon] + [("goat", e) for e in goat]
+    tasks = ([("eqa", q) for q in questions] + [("ovon", e) for e in ovon]
+             + [("goat", e) for e in goat])
     if not tasks:
         raise SuiteError(f"episode files {list(map(str, episode_paths))}: no episodes")
     scenes = dict(scenes or {})
@@ -258,7 +259,8 @@ def suite_from_files(episode_paths, scene_dir=None, scenes=None,
             members = [m for m, lv in zip(mine, level) if lv == k]
             sources[lkey] = MeshSceneSource(mesh, starts[level == k], float(z), cats)
             placed += [(t, _into_level(e, lkey, float(z))) for t, e in members]
-        dropped += [f"{_episode_name(t, e)}: no floor under the start {np.round(e.start_position, 3).tolist()}"
+        dropped += [f"{_episode_name(t, e)}: no floor under the start "
+                    f"{np.round(e.start_position, 3).tolist()}"
                     for (t, e), lv in zip(mine, level) if lv < 0]
     bank = SceneBank(list(dict.fromkeys(e.scene_id for _, e in placed)), sim, meshes=sources)
     kept = []
@@ -273,8 +275,8 @@ def suite_from_files(episode_paths, scene_dir=None, scenes=None,
         raise SuiteError("no episode of the files can be simulated: " + "; ".join(dropped[:5]))
     name = ", ".join(str(p) for p in episode_paths)
     spec = SuiteSpec(f"episodes of {name}", budget_eqa=budget, budget_goal=budget)
-    by = lambda kind: [e for t, e in kept if t == kind]
-    return Suite(FILES_SUITE, spec, bank, by("eqa"), by("ovon"), by("goat"), dropped)
+    by = {kind: [e for t, e in kept if t == kind] for kind in ("eqa", "ovon", "goat")}
+    return Suite(FILES_SUITE, spec, bank, by["eqa"], by["ovon"], by["goat"], dropped)
 
 
 def _episode_name(task: str, e) -> str:

@@ -160,7 +160,8 @@ def ground_truth_house(mesh: SceneMesh, categories: Mapping[int, str], bounds, s
             a, b = pts.min(0), pts.max(0)
             b = np.maximum(b, a + 1e-3)  # a flat instance still gets a box of some thickness
             if "rgb" not in attrs and mesh.face_rgb is not None:
-                colour = tuple(int(c) for c in np.asarray(mesh.face_rgb[faces], np.float64).mean(0).round())
+                mean = np.asarray(mesh.face_rgb[faces], np.float64).mean(0).round()
+                colour = tuple(int(c) for c in mean)
             box_ids = (len(lo),)
             lo.append(a)
             hi.append(b)
@@ -171,7 +172,8 @@ def ground_truth_house(mesh: SceneMesh, categories: Mapping[int, str], bounds, s
             color_name=str(attrs.get("color_name", "")), rgb=colour,
             state=str(attrs.get("state", "")), support_id=int(attrs.get("support_id", -1)),
             box_ids=box_ids))
-    boxes = BoxSet(np.asarray(lo, np.float32).reshape(-1, 3), np.asarray(hi, np.float32).reshape(-1, 3),
+    boxes = BoxSet(np.asarray(lo, np.float32).reshape(-1, 3),
+                   np.asarray(hi, np.float32).reshape(-1, 3),
                    np.asarray(inst_of_box, np.int32), np.asarray(rgb, np.uint8).reshape(-1, 3))
     return House(seed=-1, rooms=[], instances=instances, boxes=boxes,
                  bounds=(np.asarray(bounds[0], np.float64), np.asarray(bounds[1], np.float64)),
@@ -238,7 +240,8 @@ class MeshLevel:
         lo_xy = nav.spec.to_world(reach.min(0)) - cell_m / 2 - BOUNDS_MARGIN_M
         hi_xy = nav.spec.to_world(reach.max(0)) + cell_m / 2 + BOUNDS_MARGIN_M
         centre = np.asarray(nav.spec.origin, np.float64) + np.array(nav.spec.shape) * cell_m / 2
-        half = np.minimum(np.maximum(centre - lo_xy, hi_xy - centre), nav.spec.shape[0] * cell_m / 2)
+        half = np.minimum(np.maximum(centre - lo_xy, hi_xy - centre),
+                          nav.spec.shape[0] * cell_m / 2)
         zlo = max(float(v[:, 2].min()), -0.5)
         zhi = max(min(float(v[:, 2].max()), 3.0), zlo + 0.1)
         bounds = (np.r_[centre - half, zlo], np.r_[centre + half, zhi])
@@ -253,7 +256,7 @@ class MeshLevel:
         """Navigable grid on a grid over the mesh, then cropped to the map grid centred on the
         reachable area (the map grid's origin lies on the first grid's lattice)."""
         lo, hi = v[:, :2].min(0).astype(np.float64) - 0.5, v[:, :2].max(0).astype(np.float64) + 0.5
-        shape = tuple(int(math.ceil((h - l) / cell_m)) for l, h in zip(lo, hi))
+        shape = tuple(int(math.ceil((b - a) / cell_m)) for a, b in zip(lo, hi))
         full_spec = GridSpec((float(lo[0]), float(lo[1])), cell_m, shape)
         try:
             full, cells = mesh_navgrid(v, faces, full_spec, starts[:, :2], walkable, radius_m,
@@ -270,13 +273,13 @@ class MeshLevel:
         i0, j0 = (int(math.floor(c - n / 2)) for c in mid)
         origin = (full_spec.origin[0] + i0 * cell_m, full_spec.origin[1] + j0 * cell_m)
         spec = GridSpec(origin, cell_m, (n, n))
-        crop = lambda a, fill=False: _crop(a, i0, j0, n, fill)
-        reachable = crop(full.reachable)
         start = (full.start_cell[0] - i0, full.start_cell[1] - j0)
-        comp = full.reachable
-        cells = [None if c is None or not comp[c] else (c[0] - i0, c[1] - j0) for c in cells]
-        nav = NavGrid(spec, crop(full.floor), crop(full.navigable), reachable,
-                      crop(full.room, -1), start)
+        cells = [None if c is None or not full.reachable[c] else (c[0] - i0, c[1] - j0)
+                 for c in cells]
+        nav = NavGrid(spec, _crop(full.floor, i0, j0, n, False),
+                      _crop(full.navigable, i0, j0, n, False),
+                      _crop(full.reachable, i0, j0, n, False), _crop(full.room, i0, j0, n, -1),
+                      start)
         return nav, cells
 
     @property

@@ -75,7 +75,8 @@ def find_scene_files(key: str, scene_dir: str | os.PathLike) -> SceneFiles:
                 p = folder / f"{stem}{suffix}"
                 if p.is_file():
                     return SceneFiles(p)
-    names = ", ".join(f"{s}{x}" for s in stems for x in (".semantic.glb+.semantic.txt",) + MESH_SUFFIXES)
+    kinds = (".semantic.glb+.semantic.txt",) + MESH_SUFFIXES
+    names = ", ".join(f"{s}{x}" for s in stems for x in kinds)
     raise SceneFileError(f"{root}: no mesh for scene {key!r} (looked for {names} in it and "
                          "two folder levels below)")
 

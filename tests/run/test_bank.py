@@ -77,7 +77,8 @@ def test_files_are_found_before_any_is_loaded(tmp_path, house, monkeypatch):
     with pytest.raises(SceneFileError, match="no mesh for scene 'B.basis.glb'"):
         SceneBank(["A.basis.glb", "B.basis.glb"], SIM, scene_dir=tmp_path)
     with pytest.raises(SceneFileError, match=r"nope\.glb: no such file"):
-        SceneBank(["A.basis.glb", "x"], SIM, scene_dir=tmp_path, meshes={"x": tmp_path / "nope.glb"})
+        SceneBank(["A.basis.glb", "x"], SIM, scene_dir=tmp_path,
+                  meshes={"x": tmp_path / "nope.glb"})
     assert loads == []  # nothing was loaded before the error
     (tmp_path / "C.glb").write_bytes(b"\x00garbage")
     with pytest.raises(SceneFileError, match="C.glb"):

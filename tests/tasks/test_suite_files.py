@@ -162,7 +162,8 @@ def test_a_two_storey_scan_becomes_one_scene_per_level(tmp_path):
             g = ep.goals[0]
             floor = float(house.bounds[0][2])  # the file's goal heights are above this
             if g.image_pose is not None:  # goal poses move with the level
-                assert g.image_pose[0][2] == pytest.approx(floor + 1.25 - sc.level.floor_z, abs=1e-4)
+                want = floor + 1.25 - sc.level.floor_z
+                assert g.image_pose[0][2] == pytest.approx(want, abs=1e-4)
             np.testing.assert_allclose(g.view_points[:, 2], floor - sc.level.floor_z, atol=1e-4)
     finally:
         suite.bank.close()

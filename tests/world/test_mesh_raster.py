@@ -46,8 +46,8 @@ def _brute_distance(p, poly):
     pts = [a[k] + u[:, None] * (a[(k + 1) % n] - a[k]) for k in range(n)]
     edge = np.concatenate(pts)
     d = np.min(np.linalg.norm(edge - p, axis=1))
-    cr = [(a[(k + 1) % n, 0] - a[k, 0]) * (p[1] - a[k, 1]) - (a[(k + 1) % n, 1] - a[k, 1]) * (p[0] - a[k, 0])
-          for k in range(n)]
+    e = np.roll(a, -1, 0) - a
+    cr = e[:, 0] * (p[1] - a[:, 1]) - e[:, 1] * (p[0] - a[:, 0])
     inside = all(c >= 0 for c in cr) or all(c <= 0 for c in cr)
     return 0.0 if inside else d
 

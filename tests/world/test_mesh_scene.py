@@ -79,8 +79,8 @@ def test_ground_truth_record(house):
         if len(ids):
             k = inst.box_ids[0]
             np.testing.assert_allclose(rec.boxes.lo[k], house.boxes.lo[ids].min(0), atol=1e-5)
-            np.testing.assert_allclose(rec.boxes.hi[k], np.maximum(house.boxes.hi[ids].max(0),
-                                                                   rec.boxes.lo[k] + 1e-3), atol=1e-5)
+            want = np.maximum(house.boxes.hi[ids].max(0), rec.boxes.lo[k] + 1e-3)
+            np.testing.assert_allclose(rec.boxes.hi[k], want, atol=1e-5)
             assert rec.boxes.instance[k] == inst.id
     assert len(rec.extras["geometry_digest"]) == 16 and rec.extras["floor_z"] == 0.0
     vps = lvl.view_points()
@@ -110,7 +110,8 @@ def test_grid_topdown_of_a_level(house):
                     extent_m=EXTENT)
     img = render_grid_topdown(lvl.house, lvl.nav, px_per_m=10.0)
     lo, hi = lvl.house.bounds
-    assert img.shape == (int(np.ceil((hi[1] - lo[1]) * 10)) + 40, int(np.ceil((hi[0] - lo[0]) * 10)) + 40, 3)
+    h, w = (int(np.ceil((hi[a] - lo[a]) * 10)) + 40 for a in (1, 0))
+    assert img.shape == (h, w, 3)
     reach = np.all(img == (200, 226, 200), -1).mean()
     area = lvl.nav.reachable.sum() * 0.01 * 100 / (img.shape[0] * img.shape[1])
     assert reach == pytest.approx(area, rel=0.25)

@@ -20,7 +20,8 @@ def test_hm3d_layout_is_found(tmp_path):
     f = find_scene_files("00824-Dd4bFSTQ8gi", tmp_path)  # two levels below
     assert f == SceneFiles(d / "Dd4bFSTQ8gi.semantic.glb", d / "Dd4bFSTQ8gi.semantic.txt")
     (d / "Dd4bFSTQ8gi.semantic.txt").unlink()  # no annotations: the textured mesh
-    assert find_scene_files("Dd4bFSTQ8gi.basis.glb", tmp_path) == SceneFiles(d / "Dd4bFSTQ8gi.basis.glb")
+    basis = SceneFiles(d / "Dd4bFSTQ8gi.basis.glb")
+    assert find_scene_files("Dd4bFSTQ8gi.basis.glb", tmp_path) == basis
     (tmp_path / "plain.ply").write_bytes(b"x")
     assert find_scene_files("plain", tmp_path).mesh == tmp_path / "plain.ply"
 
