@@ -1,7 +1,4 @@
-"""Evaluate a suite: ``acejax run --suite NAME``; results in DIR (episodes.jsonl, summary).
-
-``--suite files --episodes-file PATH [--scene-dir DIR]`` evaluates real episode files (A-EQA,
-GOAT-Bench, HM3D-OVON) over their scans (acejax.tasks.suites.suite_from_files)."""
+"""Evaluate a suite: ``acejax run --suite NAME``; results in DIR (episodes.jsonl, summary)."""
 
 from __future__ import annotations
 
