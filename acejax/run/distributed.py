@@ -296,7 +296,8 @@ def _single_host(ray, address: str) -> bool:
 
 
 def run_sharded(jobs: list[Job], configs, bank, sim, settings, out, vlm: VLMSpec,
-                options: RayOptions, *, resume: bool = False, cache_path=None, plan_settings: dict | None = None, log=sys.stderr) -> ShardedRun:
+                options: RayOptions, *, resume: bool = False, cache_path=None,
+                plan_settings: dict | None = None, log=sys.stderr) -> ShardedRun:
     """Run ``jobs`` in shards on Ray and merge them into ``OUT/episodes.jsonl``.
 
     ``plan_settings`` (JSON values) are what the results depend on; a resumed run must pass
@@ -309,6 +310,11 @@ def run_sharded(jobs: list[Job], configs, bank, sim, settings, out, vlm: VLMSpec
     ray = require_ray()
     if not jobs:
         raise ShardError("a sharded run needs at least one job")
+    if bank.boxes is None:
+        # Warp meshes live in one process's memory: a worker would have to load the scans
+        # itself, which a shard does not do yet.
+        raise ShardError("--ray runs procedural scenes only: mesh scenes (--suite files) hold "
+                         "Warp meshes of this process; run them without --ray")
     out = Path(out).absolute()
     out.mkdir(parents=True, exist_ok=True)
     if not resume and (out / "episodes.jsonl").exists():
