@@ -199,7 +199,7 @@ class SlotAgent:
         self.commit = ([float(centroid[0]), float(centroid[1]), float(target[0]), float(target[1])]
                        if self.config.commit_frontier else None)
 
-    def _close_decision(self) -> bool:
+    def close_decision(self) -> bool:
         """Eq. 17's feedback for the open decision, which closes now."""
         decisive = self.evidence_seen
         self.pending, self.commit, self.evidence_seen = False, None, False
@@ -322,13 +322,13 @@ class SlotAgent:
         self.evidence_seen |= bool(decisive)
         if plan is not None and (plan.stop or plan.target is not None):
             # Eq. 17: the executed frontier led to evidence worth stopping for or approaching.
-            plan.decisive = self._close_decision() if self.pending else None
+            plan.decisive = self.close_decision() if self.pending else None
             return plan
         if follow is not None:
             return StepPlan(follow=follow)
         external = plan.external_choice if plan is not None else -1
         r, h, place = yield from self._score_frontiers(v, cfg.baseline != "holistic")
-        return StepPlan(decisive=self._close_decision() if self.pending else None, r=r, h=h,
+        return StepPlan(decisive=self.close_decision() if self.pending else None, r=r, h=h,
                         place=place, external_choice=external)
 
     # answer-oriented (EQA) -------------------------------------------------
@@ -408,7 +408,10 @@ class SlotAgent:
                     return self._approach(v.object_position[row], APPROACH_OBJECT), True
             return None, (yield from self._frontier_feedback(v, closing))
         # EVPLV: Eq. 9 object-snapshot selection over O_t and S_t.
-        rows = [int(i) for i in np.flatnonzero(v.object_valid) if int(i) not in self.rejected]
+        # Eq. 9 pairs an object with a snapshot showing it; objects S_t's set cover left out
+        # (snapshot capacity) cannot be offered.
+        rows = [int(i) for i in np.flatnonzero(v.object_valid) if int(i) not in self.rejected
+                and self._snapshot_of_object(v, int(i)) is not None]
         rows = sorted(rows, key=lambda i: -float(v.object_confidence[i]))[:MAX_OBJECT_CANDIDATES]
         if rows and v.snapshots:
             cands = [self._candidate(v, i) for i in rows]

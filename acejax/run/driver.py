@@ -26,6 +26,7 @@ feedback; None when the (sub)task ended while it was open) and ``steps`` it last
 
 from __future__ import annotations
 
+import logging
 import math
 import sys
 import time
@@ -42,6 +43,7 @@ from acejax.mapping.state import MapState, init_map
 from acejax.memory.objects import ObjectMemory
 from acejax.memory.snapshots import SnapshotMemory
 from acejax.perception.detector import LABELS, detector_scene
+from acejax.perception.errors import RequestError
 from acejax.perception.queue import VLMQueue
 from acejax.perception.render_keys import RenderKey
 from acejax.policy.decision import (FrontierInputs, decide_batch, new_state,
@@ -55,6 +57,8 @@ from acejax.run.checkpoint import Checkpoints
 from acejax.run.jobs import Job
 from acejax.run.records import RecordWriter, read_records
 from acejax.tasks.navigation import instance_id_of
+
+log = logging.getLogger(__name__)
 
 
 @jax.tree_util.register_dataclass
@@ -242,8 +246,11 @@ class Evaluator:
 
     # ------------------------------------------------------------------ VLM rounds
 
-    def _run_rounds(self, gens: dict) -> dict:
-        """Drive the slots' generators in lockstep; each round is one queue call."""
+    def _run_rounds(self, gens: dict, fallback=None) -> dict:
+        """Drive the slots' generators in lockstep; each round is one queue call. A slot whose
+        agent cannot form a valid request (RequestError) gets ``fallback`` (called with its
+        slot index) instead: logged and counted under ``vlm["request_errors"]``, so one bad
+        state never ends the batch."""
         results, asks = {}, {}
 
         def advance(b, send):
@@ -251,6 +258,12 @@ class Evaluator:
                 asks[b] = gens[b].send(send)
             except StopIteration as stop:
                 results[b] = stop.value
+                asks.pop(b, None)
+            except RequestError as e:
+                slot = self.slots[b]
+                slot.account.kinds["request_errors"] = slot.account.kinds.get("request_errors", 0) + 1
+                log.warning("%s step %d: %s; falling back", slot.job.job_id, slot.t, e)
+                results[b] = fallback(b) if fallback else None
                 asks.pop(b, None)
 
         for b in list(gens):
@@ -329,7 +342,7 @@ class Evaluator:
         for b in active:
             self.slots[b].account.new_step()
         plans: dict[int, StepPlan] = self._run_rounds(
-            {b: self.slots[b].agent.think(views[b]) for b in active})
+            {b: self.slots[b].agent.think(views[b]) for b in active}, fallback=self._blind_plan)
 
         # Algorithm 1 lines 10-13 (Eq. 17) for the decisions that closed at this step.
         B = self.B
@@ -416,6 +429,15 @@ class Evaluator:
         self.global_step += 1
         self._steps_timed += 1
 
+    def _blind_plan(self, b: int) -> StepPlan:
+        """A step without VLM input (r = h = 0, ℓ unknown): the device still decides by κ,
+        rejection and the history penalty; an open decision closes without evidence."""
+        M = self.sim.map.max_frontiers
+        a = self.slots[b].agent
+        decisive = a.close_decision() if a.pending else None
+        return StepPlan(decisive=decisive, r=np.zeros(M, np.float32), h=np.zeros(M, np.float32),
+                        place=np.full(M, -1, np.int32))
+
     def _navigate(self, goal: np.ndarray, radius: np.ndarray, moving: np.ndarray):
         """device.navigate with the fields of unchanged targets reused: only slots whose
         target changed get a new field (gathered into a power-of-two batch, so a run compiles
@@ -463,8 +485,9 @@ class Evaluator:
         # Answers for questions stopped without one, then the LLM-Match judge.
         need = {b: self.slots[b].agent.final_answer(views[b]) for b, p in eqa.items() if not p.answer}
         answers = {b: p.answer for b, p in eqa.items()}
-        answers.update(self._run_rounds(need))
-        scores = self._run_rounds({b: self.slots[b].agent.judge(answers[b]) for b in eqa})
+        answers.update(self._run_rounds(need, fallback=lambda b: ""))
+        scores = self._run_rounds({b: self.slots[b].agent.judge(answers[b]) for b in eqa},
+                                  fallback=lambda b: 1)
         freed, subtask_reset = [], np.zeros(self.B, bool)
         pose = np.asarray(self.state.pose)
         for b in sorted(stops):

@@ -100,3 +100,23 @@ def test_sigkill_and_resume_give_the_uninterrupted_results(tmp_path):
     # reply cache, so how they were paid differs; everything the agent did and scored is equal.
     paid = ("vlm_sources", "vlm_tokens")
     assert _strip(a, drop=paid) == _strip(b, drop=paid)
+
+
+def test_a_request_the_agent_cannot_form_is_counted_and_the_run_goes_on(demo, tmp_path,
+                                                                         monkeypatch):
+    """A RequestError in one slot's step (a state the agent cannot turn into a valid request)
+    is logged and counted in that episode's record; the slot steps on blind, the batch too."""
+    from acejax.perception.errors import RequestError
+    from acejax.run.agent import SlotAgent
+    think, calls = SlotAgent.think, {"n": 0}
+
+    def flaky(self, v):
+        calls["n"] += 1
+        if calls["n"] == 2:
+            raise RequestError("synthetic: no valid candidate")
+        return (yield from think(self, v))
+
+    monkeypatch.setattr(SlotAgent, "think", flaky)
+    recs, jobs = _run(demo, tmp_path, methods=("ace",), episodes=2)
+    assert len(recs) == len(jobs) == 2
+    assert sum(r["vlm"].get("request_errors", 0) for r in recs) == 1
