@@ -9,8 +9,10 @@ object, since only goal and evidence objects need them.
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass, field
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -98,6 +100,16 @@ class SceneBank:
             return self.scenes[self.index[key]]
         except KeyError:
             raise SceneKeyError(f"scene {key!r} is not in this run's bank") from None
+
+    def placed(self, sharding) -> "SceneBank":
+        """This bank with its device arrays (boxes, reachable) put with ``sharding`` (e.g.
+        replicated over a mesh, acejax.run.sharding); the host-side scenes are shared, not
+        copied. ``sharding`` None: this bank itself."""
+        if sharding is None:
+            return self
+        out = copy.copy(self)
+        out.boxes, out.reachable = jax.device_put((self.boxes, self.reachable), sharding)
+        return out
 
     def houses(self) -> dict[str, House]:
         return {s.key: s.house for s in self.scenes}

@@ -20,6 +20,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--model", default=None, help="model name for --vlm openai (default gpt-4o)")
     p.add_argument("--base-url", default=None, help="OpenAI-compatible base URL (vLLM, ...)")
     p.add_argument("--batch", type=int, default=8, help="slots B")
+    p.add_argument("--devices", type=int, default=None,
+                   help="shard the B slots over the first N local devices (B divisible by N; "
+                        "default: one device)")
     p.add_argument("--episodes", type=int, default=None, help="first N episodes of the suite")
     p.add_argument("--seed", type=int, default=0, help="simulated VLM seed")
     p.add_argument("--budget", type=int, default=None, help="decision steps per (sub)task")
@@ -97,6 +100,12 @@ def main(args) -> int:
         raise SystemExit(f"acejax run: unknown suite {args.suite!r}; known: {', '.join(SUITES)}")
     if args.batch < 1:
         raise SystemExit("acejax run: --batch must be >= 1")
+    if args.devices is not None:
+        from acejax.run.sharding import ShardingError, slot_sharding
+        try:
+            slot_sharding(args.devices, args.batch)  # before any work
+        except ShardingError as e:
+            raise SystemExit(f"acejax run: --devices: {e}") from None
     from acejax.run.methods import method
     for m in methods:
         method(m)  # unknown names fail here, before any work
@@ -112,7 +121,7 @@ def main(args) -> int:
     configs, jobs = jobs_for(suite, methods, args.episodes)
     settings = RunSettings(batch=args.batch, checkpoint_every=args.checkpoint_every,
                            progress=not args.no_progress, budget_eqa=suite.spec.budget_eqa,
-                           budget_goal=suite.spec.budget_goal)
+                           budget_goal=suite.spec.budget_goal, devices=args.devices)
     if args.budget is not None:
         settings.budget_eqa = settings.budget_goal = args.budget
     ev = Evaluator(jobs, configs, queue, suite.bank, sim, out, settings)

@@ -45,6 +45,7 @@ from acejax.run.bank import SceneBank
 from acejax.run.checkpoint import Checkpoints
 from acejax.run.jobs import Job
 from acejax.run.records import RecordWriter, read_records
+from acejax.run.sharding import slot_sharding
 from acejax.tasks.navigation import instance_id_of
 
 
@@ -71,6 +72,7 @@ class RunSettings:
     checkpoint_every: int = 10  # steps
     record_decisions: bool = True
     progress: bool = True
+    devices: int | None = None  # shard the slots over this many local devices (None: one)
 
 
 @dataclass
@@ -123,16 +125,18 @@ class Evaluator:
         self.jobs = {j.job_id: j for j in jobs}
         self.order = ids
         self.configs = configs
+        self.shard = slot_sharding(settings.devices, settings.batch)  # slot axis over devices
+        bank = bank.placed(self.shard.replicated)  # scene data on every device
         self.queue, self.bank, self.sim, self.settings = queue, bank, sim, settings
         self.out = Path(out_dir)
         self.out.mkdir(parents=True, exist_ok=True)
         self.B = settings.batch
-        self.labels = detector_scene([s.house for s in bank.scenes])
+        self.labels = self.shard.replicate(detector_scene([s.house for s in bank.scenes]))
         self.slots: list[_Slot | None] = [None] * self.B
         self.cursor = 0
         self.global_step = 0
         self.done_ids: set[str] = set()
-        self.state = self._blank_state([0] * self.B, [0] * self.B)
+        self.state = self.shard.place(self._blank_state([0] * self.B, [0] * self.B))
         self._t0 = time.time()
         self._steps_timed = 0
 
@@ -190,6 +194,7 @@ class Evaluator:
                            maps=blank.maps, status=blank.status, history=blank.history,
                            objects=blank.objects, snapshots=blank.snapshots, params=blank.params)
         self.state = device.refill(self.state, blank, jnp.asarray(fresh))
+        self.state = self.shard.place(self.state)
         for b in np.flatnonzero(fresh):
             self._start_subtask(int(b))
 
@@ -488,7 +493,7 @@ class Evaluator:
     def _restore(self, ck: Checkpoints) -> None:
         like = self.state
         dev, host = ck.restore(like)
-        self.state = dev
+        self.state = self.shard.place(dev)
         self.cursor, self.global_step = host["cursor"], host["global_step"]
         freed = []
         for b, d in enumerate(host["slots"]):

@@ -25,7 +25,7 @@ class ExperimentError(ConfigError):
 RUN_DEFAULTS = {
     "suite": None, "vlm": "sim", "model": None, "base_url": None, "batch": 8,
     "episodes": None, "vlm_seed": 0, "budget": None, "resolution": 128, "out": None,
-    "cache": None, "checkpoint_every": 10,
+    "cache": None, "checkpoint_every": 10, "devices": None,
 }
 
 
@@ -37,6 +37,8 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--model", default=None, help="model for --vlm openai (default gpt-4o)")
     p.add_argument("--base-url", default=None, help="OpenAI-compatible base URL (vLLM, ...)")
     p.add_argument("--batch", type=int, default=None, help="slots B (default 8)")
+    p.add_argument("--devices", type=int, default=None,
+                   help="shard the slots over the first N local devices (default: one)")
     p.add_argument("--episodes", type=int, default=None, help="first N episodes of the suite")
     p.add_argument("--vlm-seed", type=int, default=None, help="simulated VLM seed (default 0)")
     p.add_argument("--budget", type=int, default=None, help="decision steps per (sub)task")
@@ -87,6 +89,12 @@ def resolve(args: argparse.Namespace, command: str, defaults: dict) -> dict:
     for k in ("batch", "resolution"):
         if not isinstance(out[k], int) or out[k] < 1:
             raise ExperimentError(f"{k}={out[k]!r}: must be an integer >= 1")
+    if out["devices"] is not None:
+        if not isinstance(out["devices"], int) or out["devices"] < 1:
+            raise ExperimentError(f"devices={out['devices']!r}: must be an integer >= 1")
+        if out["batch"] % out["devices"]:
+            raise ExperimentError(f"batch={out['batch']}: must be a multiple of "
+                                  f"devices={out['devices']} (the slots split evenly)")
     return out
 
 
@@ -100,7 +108,7 @@ def run_settings(settings: dict, suite=None):
     overrides both."""
     from acejax.run.driver import RunSettings
     rs = RunSettings(batch=settings["batch"], checkpoint_every=settings["checkpoint_every"],
-                     progress=settings["progress"])
+                     progress=settings["progress"], devices=settings.get("devices"))
     spec = getattr(suite, "spec", None)
     if spec is not None:
         rs.budget_eqa, rs.budget_goal = spec.budget_eqa, spec.budget_goal

@@ -31,6 +31,8 @@ def test_cli_overrides_file_overrides_defaults(tmp_path):
     ('command = "ablate"\nsuite = "demo"\n', "this is `acejax sweep`"),
     ('suite = "demo"\nbugdet = 3\n', "unknown setting 'bugdet'"),
     ('suite = "demo"\nbatch = 0\n', "batch=0"),
+    ('suite = "demo"\ndevices = 0\n', "devices=0"),
+    ('suite = "demo"\nbatch = 3\ndevices = 2\n', "batch=3: must be a multiple of devices=2"),
     ("suite = [", "not valid TOML"),
     ("budget = 3\n", "--suite"),
 ])
@@ -66,5 +68,6 @@ def test_run_settings_take_the_suites_budgets_unless_overridden():
     base = {"batch": 4, "checkpoint_every": 5, "progress": False, "budget": None}
     rs = run_settings(base, suite)
     assert (rs.batch, rs.budget_eqa, rs.budget_goal, rs.checkpoint_every) == (4, 20, 30, 5)
-    rs = run_settings({**base, "budget": 7}, suite)
-    assert (rs.budget_eqa, rs.budget_goal) == (7, 7)
+    assert rs.devices is None
+    rs = run_settings({**base, "budget": 7, "devices": 2}, suite)
+    assert (rs.budget_eqa, rs.budget_goal, rs.devices) == (7, 7, 2)

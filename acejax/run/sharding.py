@@ -1,0 +1,179 @@
+"""SlotSharding: the slot axis of a run's device state split over the local devices of one host.
+
+A 1-D device ``Mesh`` with one axis, ``"slots"``. Every leaf of the slot state (leading axis B)
+is placed with ``NamedSharding(mesh, P("slots"))`` — B/n consecutive slots per device — and the
+data all slots share (the scene bank's boxes and navigable grids, the detector's labels) is
+replicated on every device. Nothing else changes: the device steps are the same ``jit``-ted,
+``vmap``-ped functions, and jit partitions them over the sharded slot axis (GSPMD), so each
+device computes its own slots; their outputs keep the slot sharding, which is what lets the
+state stay spread over the devices from one step to the next instead of being gathered.
+
+Arrays made on the host each step (numpy → ``jnp.asarray``) are uncommitted; jit moves them to
+the sharding it needs, so host code does not have to know about the mesh.
+
+GSPMD alone is not enough for every step: an op that mixes slots — the box renderer's
+``lax.map`` over chunks of the flattened B·V views and its compaction of overflowing tiles
+across all views, the detector's ``top_k`` — makes XLA all-gather its operands and compute the
+whole batch on every device. Steps with such ops run their body under :func:`per_slot`
+(``jax.shard_map``): each device runs the unchanged single-device code on its own B/n slots,
+with no communication at all, and loops stop when the device's own slots are done. The device
+steps find the mesh from their arguments (:func:`slot_mesh`), so callers pass sharded arrays
+and nothing else.
+
+``SlotSharding.none()`` is the default of a run: no mesh, every method returns its input, and the
+run behaves exactly as without this module (one default device).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import jax
+import numpy as np
+from jax.sharding import Mesh, NamedSharding, PartitionSpec
+
+SLOTS = "slots"  # the mesh axis the slot axis is split over
+
+
+class ShardingError(ValueError):
+    """A device count or batch that cannot be sharded; the message names the setting."""
+
+
+def _local_devices(devices) -> list:
+    """``devices`` as a list of local devices: None → all, an int n → the first n, or a
+    sequence of devices as given."""
+    local = jax.local_devices()
+    if devices is None:
+        return list(local)
+    if isinstance(devices, (int, np.integer)) and not isinstance(devices, bool):
+        n = int(devices)
+        if n < 1:
+            raise ShardingError(f"devices={n}: must be >= 1")
+        if n > len(local):
+            raise ShardingError(f"devices={n}: this host has only {len(local)} local "
+                                f"{local[0].platform} device(s)")
+        return list(local[:n])
+    out = list(devices)
+    if not out:
+        raise ShardingError("devices: an empty list of devices")
+    return out
+
+
+class SlotSharding:
+    """Placement of slot state (leaves [B, ...]) and shared data on a 1-D mesh over devices.
+
+    Build with :meth:`over` (a device count or list) or :meth:`none` (no mesh: every method is
+    the identity). ``slots``: NamedSharding(mesh, P("slots")); ``replicated``: NamedSharding
+    (mesh, P()).
+    """
+
+    def __init__(self, mesh: Mesh | None):
+        self.mesh = mesh
+        if mesh is None:
+            self.slots = self.replicated = None
+        else:
+            self.slots = NamedSharding(mesh, PartitionSpec(SLOTS))
+            self.replicated = NamedSharding(mesh, PartitionSpec())
+
+    @classmethod
+    def over(cls, devices: int | Sequence | None = None) -> "SlotSharding":
+        """A mesh over ``devices``: None = all local devices, an int n = the first n local
+        devices, or a sequence of devices."""
+        return cls(Mesh(np.asarray(_local_devices(devices), dtype=object), (SLOTS,)))
+
+    @classmethod
+    def none(cls) -> "SlotSharding":
+        """No mesh: state stays where JAX puts it by default (one device)."""
+        return cls(None)
+
+    @property
+    def active(self) -> bool:
+        return self.mesh is not None
+
+    @property
+    def n_devices(self) -> int:
+        return 1 if self.mesh is None else int(self.mesh.devices.size)
+
+    def __repr__(self) -> str:
+        if self.mesh is None:
+            return "SlotSharding.none()"
+        return f"SlotSharding({self.n_devices} x {self.mesh.devices.flat[0].platform})"
+
+    def check_batch(self, batch: int) -> None:
+        """ShardingError unless ``batch`` slots split evenly over the devices."""
+        if batch % self.n_devices:
+            raise ShardingError(f"batch={batch}: the slots must split evenly over "
+                                f"{self.n_devices} devices (use a multiple of {self.n_devices})")
+
+    def place(self, state):
+        """``state`` (a pytree whose leaves all have the same leading slot axis B) with every
+        leaf sharded on that axis. A leaf that is already so placed is not copied."""
+        if self.mesh is None:
+            return state
+        leaves = jax.tree_util.tree_leaves_with_path(state)
+        sizes = {np.shape(x)[0] if np.ndim(x) else None for _, x in leaves}
+        if len(sizes) != 1 or None in sizes:
+            bad = [(jax.tree_util.keystr(p), np.shape(x)) for p, x in leaves]
+            raise ShardingError(f"place: every leaf needs the same leading slot axis; got {bad}")
+        (batch,) = sizes
+        self.check_batch(batch)
+        return jax.device_put(state, self.slots)
+
+    def replicate(self, tree):
+        """``tree`` (a pytree of arrays) with a full copy on every device."""
+        if self.mesh is None:
+            return tree
+        return jax.device_put(tree, self.replicated)
+
+    def unsharded(self, tree) -> list[str]:
+        """Key paths of the leaves of ``tree`` (a slot pytree) that are *not* split on the slot
+        axis over this mesh, e.g. because a step gathered them; [] when all are."""
+        if self.mesh is None:
+            return []
+        out = []
+        for path, x in jax.tree_util.tree_leaves_with_path(tree):
+            sh = getattr(x, "sharding", None)
+            if sh is None or not sh.is_equivalent_to(self.slots, x.ndim):
+                out.append(jax.tree_util.keystr(path))
+        return out
+
+
+def slot_sharding(devices: int | None, batch: int) -> SlotSharding:
+    """The sharding of a run of ``batch`` slots: ``devices`` None → :meth:`SlotSharding.none`
+    (today's single default device), else a mesh over the first ``devices`` local devices;
+    ShardingError when ``batch`` does not split evenly over them."""
+    if devices is None:
+        return SlotSharding.none()
+    sharding = SlotSharding.over(devices)
+    sharding.check_batch(batch)
+    return sharding
+
+
+def slot_mesh(x) -> Mesh | None:
+    """The mesh ``x`` (an array with a leading slot axis) is split over, when it is split on
+    the ``"slots"`` axis of a mesh of several devices; None otherwise (one device,
+    uncommitted, or another layout), in which case plain jit applies."""
+    sh = getattr(x, "sharding", None)
+    if not isinstance(sh, NamedSharding) or sh.mesh.size < 2 or SLOTS not in sh.mesh.axis_names:
+        return None
+    spec = tuple(sh.spec)
+    return sh.mesh if spec and spec[0] == SLOTS else None
+
+
+def per_slot(body, mesh: Mesh | None, shared: tuple[int, ...] = ()):
+    """``body`` (positional arguments; outputs all with a leading slot axis) run on each
+    device's own slots of ``mesh``: arguments numbered in ``shared`` are replicated (whole on
+    every device), the others split on their leading axis. ``mesh`` None: ``body`` itself.
+    Call it inside ``jit`` with ``mesh`` a static argument."""
+    if mesh is None:
+        return body
+
+    def run(*args):
+        specs = tuple(PartitionSpec() if i in shared else PartitionSpec(SLOTS)
+                      for i in range(len(args)))
+        # check_vma off: the body is single-device code with no collectives, whose loops start
+        # from constants (replicated) and carry slot data (varying), which the check rejects.
+        return jax.shard_map(body, mesh=mesh, in_specs=specs, out_specs=PartitionSpec(SLOTS),
+                             check_vma=False)(*args)
+
+    return run

@@ -1,0 +1,287 @@
+"""Checks of slot sharding on 2 forced CPU devices, run as a script by tests/run/test_sharding.py.
+
+XLA's host device count is fixed when jax is first imported, so this runs in its own process:
+``python tests/run/sharded_check.py OUT_DIR``. Each check computes the same thing on one default
+device and sharded over both devices, in this process. Both checks run in one process and use
+the same shapes (the demo suite, B=2), so the programs the evaluator compiles serve the device
+check too; OUT_DIR/report.json gets "ok" or the failure's traceback for each check.
+"""
+
+import json
+import os
+import re
+import sys
+import time
+import traceback
+from collections import Counter
+
+os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "")
+                           + " --xla_force_host_platform_device_count=2").strip()
+
+from pathlib import Path  # noqa: E402
+
+import jax  # noqa: E402
+import jax.numpy as jnp  # noqa: E402
+import numpy as np  # noqa: E402
+
+from acejax.config import PLACE_TYPES, CameraConfig, SimConfig  # noqa: E402
+from acejax.mapping.state import init_map  # noqa: E402
+from acejax.memory.objects import ObjectMemory  # noqa: E402
+from acejax.memory.snapshots import SnapshotMemory  # noqa: E402
+from acejax.perception.detector import detector_scene  # noqa: E402
+from acejax.policy.decision import (FrontierInputs, decide_batch, new_state,  # noqa: E402
+                                    place_type_requests_batch, record_outcome_batch,
+                                    reset_slots)
+from acejax.policy.params import ACEParams  # noqa: E402
+from acejax.run import device  # noqa: E402
+from acejax.perception.queue import VLMQueue  # noqa: E402
+from acejax.perception.render_keys import SceneRenderer  # noqa: E402
+from acejax.perception.simulated import SimulatedVLM  # noqa: E402
+from acejax.run.commands import jobs_for  # noqa: E402
+from acejax.run.driver import Evaluator, RunSettings, SlotsState  # noqa: E402
+from acejax.run.methods import method  # noqa: E402
+from acejax.run.sharding import (ShardingError, SlotSharding, slot_mesh,  # noqa: E402
+                                 slot_sharding)
+from acejax.tasks.suites import build_suite  # noqa: E402
+
+SIM = SimConfig(camera=CameraConfig(width=64, height=64))
+B = 2  # one slot per device
+
+
+def _queue(bank, cache):
+    # Prompt images rendered 8 at a time, so that one renderer program is compiled per size.
+    renderer = SceneRenderer(bank.houses(), min_batch=8, max_batch=8)
+    return VLMQueue(SimulatedVLM(renderer, "strong", seed=0), cache=cache)
+
+
+def _np(tree):
+    return jax.tree_util.tree_map(np.asarray, tree)
+
+
+def _assert_same(a, b, what):
+    """Integers and booleans (maps, frontier cells, choices, ...) equal; floats equal up to
+    rounding: XLA compiles the B/n-slot programs of the devices with other vectorisation than
+    the B-slot one, which moves some results by an ulp (e.g. the cos/sin of the panorama poses)."""
+    la, lb = jax.tree_util.tree_leaves_with_path(_np(a)), jax.tree_util.tree_leaves(_np(b))
+    assert len(la) == len(lb), what
+    for (path, x), y in zip(la, lb):
+        msg = f"{what}{jax.tree_util.keystr(path)}"
+        assert x.dtype == y.dtype and x.shape == y.shape, msg
+        if np.issubdtype(x.dtype, np.floating):
+            np.testing.assert_allclose(x, y, rtol=1e-5, atol=1e-6, err_msg=msg)
+        else:
+            np.testing.assert_array_equal(x, y, err_msg=msg)
+
+
+# Decision steps left to GSPMD (plain jit of a vmap); the others run under per_slot (shard_map).
+GSPMD_STEPS = ("place_type_requests", "record_outcome", "decide", "reset_slots", "refill")
+_COLLECTIVE = re.compile(r"\b(all-gather|all-reduce|all-to-all|collective-permute|"
+                         r"reduce-scatter|collective-broadcast)(?:-start)?\(")
+
+
+def _collectives(jitted, *args, **kw) -> dict:
+    """Cross-device ops (name -> count) in the compiled program of ``jitted(*args, **kw)``."""
+    return dict(Counter(_COLLECTIVE.findall(jitted.lower(*args, **kw).compile().as_text())))
+
+
+def _assert_on_both(shard, tree, what, sharded=True):
+    """Every leaf lives on both devices (nothing was moved to device 0); with ``sharded``,
+    split on the slot axis."""
+    devs = set(shard.mesh.devices.flat)
+    for path, x in jax.tree_util.tree_leaves_with_path(tree):
+        assert x.sharding.device_set == devs, f"{what}{jax.tree_util.keystr(path)} on {x.sharding}"
+    if sharded:
+        assert not shard.unsharded(tree), f"{what}: not split on the slot axis: {shard.unsharded(tree)}"
+
+
+def check_device(suite) -> None:
+    """One decision step of the device functions on B=2 slots (1 per device) in 2 scenes."""
+    bank = suite.bank
+    scene_idx = np.array([0, 1], np.int32)
+    configs = [method("ace"), method("baseline-2")]
+    pose = np.array([[*bank[bank.keys[s]].snap(bank.bounds_lo[s, :2] * 0.5
+                                                + bank.bounds_hi[s, :2] * 0.5), 0.7 * b]
+                     for b, s in enumerate(scene_idx)], np.float32)
+    status, history = new_state(B)
+
+    def state():
+        return SlotsState(
+            pose=jnp.asarray(pose), scene=jnp.asarray(scene_idx),
+            maps=init_map((bank.bounds_lo[scene_idx], bank.bounds_hi[scene_idx]), SIM.map),
+            status=status, history=history, objects=ObjectMemory.empty(batch=B),
+            snapshots=SnapshotMemory.empty(batch=B),
+            params=ACEParams.from_configs(configs, SIM.map))
+
+    labels = detector_scene([s.house for s in bank.scenes])
+    rng = np.random.default_rng(0)
+    t = np.array([0, 3], np.int32)
+    walked = np.array([0.0, 0.5], np.float32)
+    closes = np.array([False, True])
+
+    rng_r = rng.random((B, SIM.map.max_frontiers), np.float32)
+    rng_h = rng.random((B, SIM.map.max_frontiers), np.float32)
+    rng_place = rng.integers(-1, len(PLACE_TYPES), (B, SIM.map.max_frontiers)).astype(np.int32)
+    comm = {}  # step -> cross-device ops in its compiled program (2-device run only)
+
+    def call(name, jitted, *args, **kw):
+        """A GSPMD step: its program is checked for communication (lowered before the call,
+        which may donate its inputs)."""
+        if shard_now[0].active:
+            comm[name] = _collectives(jitted, *args, **kw)
+        return jitted(*args, **kw)
+
+    def step(shard: SlotSharding):
+        shard_now[0] = shard
+        mesh = shard.mesh
+        st = shard.place(state())
+        boxes, reach, lab = shard.replicate((bank.boxes, bank.reachable, labels))
+        if mesh is not None:  # the public steps' programs, checked for communication
+            comm["observe"] = _collectives(device._observe, boxes, st.maps, st.scene, st.pose,
+                                           st.params.coverage_range_m, SIM.camera, mesh)
+        obs, maps, fr = device.observe(boxes, st.maps, st.scene, st.pose,
+                                       st.params.coverage_range_m, SIM.camera)
+        if mesh is not None:
+            comm["remember"] = _collectives(device._remember, lab, st.objects, st.snapshots, obs,
+                                            st.scene, st.pose, jnp.asarray(t), SIM.camera.views,
+                                            mesh)
+        objects, snapshots, det = device.remember(lab, st.objects, st.snapshots, obs, st.scene,
+                                                  st.pose, jnp.asarray(t), SIM.camera.views)
+        need = call("place_type_requests", place_type_requests_batch, st.params, st.status,
+                    fr.valid, fr.centroid, fr.direction, jnp.asarray(t))
+        status, history = call("record_outcome", record_outcome_batch, st.status, st.history,
+                               st.pose[:, :2], jnp.asarray(walked), jnp.asarray(closes))
+        M = fr.valid.shape[1]
+        inputs = FrontierInputs(
+            valid=fr.valid, centroid=fr.centroid, direction=fr.direction, next_pos=fr.target_xy,
+            r=jnp.asarray(rng_r), h=jnp.asarray(rng_h), place=jnp.asarray(rng_place[:, :M]),
+            kappa=fr.kappa)
+        status, history, dec = call("decide", decide_batch, st.params, status, history, inputs,
+                                    st.pose[:, :2], jnp.asarray(t), jnp.full((B,), -1, jnp.int32))
+        chosen = np.asarray(dec.chosen)
+        goal = np.asarray(fr.target_xy)[np.arange(B), np.maximum(chosen, 0)]
+        nav_args = (reach, st.scene, maps.origin[:, :2], st.pose, jnp.asarray(goal),
+                    jnp.zeros(B, jnp.float32), jnp.asarray(~np.asarray(dec.none_selectable)))
+        if mesh is not None:
+            comm["navigate"] = _collectives(device._navigate, *nav_args, SIM.map.voxel_m,
+                                            SIM.step_length_m, mesh)
+        pose2, walked2, remaining = device.navigate(*nav_args, cell_m=SIM.map.voxel_m,
+                                                    step_length_m=SIM.step_length_m)
+        status, history = call("reset_slots", reset_slots, status, history,
+                               jnp.asarray([True, False]))
+        new = SlotsState(pose2, st.scene, maps, status, history, objects, snapshots, st.params)
+        refilled = call("refill", device.refill, new, shard.place(state()),
+                        jnp.asarray([False, True]))
+        return dict(obs=obs, frontiers=fr, det=det, need=need, dec=dec, state=new,
+                    walked=walked2, remaining=remaining, refilled=refilled)
+
+    shard_now = [None]
+    one = step(SlotSharding.none())
+    shard = SlotSharding.over(2)
+    two = step(shard)
+    assert int(np.asarray(one["frontiers"].valid).sum()) > 0, "the check needs frontiers"
+    assert bool(np.asarray(one["dec"].valid).any())
+    assert bool(np.asarray(one["walked"]).any()), "the check needs a slot that moves"
+    for k in one:
+        _assert_same(one[k], two[k], k)
+    # Everything a step returns is split over both devices, except record_outcome's constant
+    # "pending" flags (GSPMD replicates a constant; decide's outputs are split again).
+    for k in ("obs", "state", "refilled", "dec", "det", "frontiers", "need", "walked",
+              "remaining"):
+        _assert_on_both(shard, two[k], k)
+    assert set(comm) == {"observe", "remember", "navigate"} | set(GSPMD_STEPS), comm
+    talking = {k: v for k, v in comm.items() if v}
+    assert not talking, f"steps whose sharded programs communicate: {talking}"
+    print("device functions: identical on 1 and 2 devices; split over both; no communication")
+
+
+def check_evaluator(suite, out: Path) -> None:
+    """A demo run (ace and baseline-2 on an OVON and an EQA episode, B=2, budget 3, 64²) gives
+    the same episodes.jsonl on 1 device and sharded over 2, also when killed and resumed. The
+    runs share one VLM reply cache (answers are deterministic; the sharded runs then pay no
+    prompt rendering), so any difference in records comes from the device steps."""
+    configs, all_jobs = jobs_for(suite, ["ace", "baseline-2"])
+    pick = {"eqa", "ovon"}
+    jobs = []
+    for j in all_jobs:  # the first EQA and first OVON episode under both methods
+        if j.task in pick and sum(x.task == j.task for x in jobs) < 2:
+            jobs.append(j)
+    assert len(jobs) == 4
+
+    class Crash(Exception):
+        pass
+
+    class Crashing(Evaluator):
+        def step(self):
+            if self.global_step == 3:
+                raise Crash
+            super().step()
+
+    def run(name, devices, cls=Evaluator, resume=False):
+        d = out / name
+        queue = _queue(suite.bank, out / "cache.sqlite")
+        settings = RunSettings(batch=B, budget_eqa=3, budget_goal=3, checkpoint_every=2,
+                               progress=False, devices=devices)
+        try:
+            ev = cls(jobs, configs, queue, suite.bank, SIM, d, settings)
+            recs = ev.run(resume=resume)
+            if devices:
+                _assert_on_both(ev.shard, ev.state, "evaluator state")
+            return {r["job_id"]: r for r in recs}
+        finally:
+            queue.close()
+
+    one = run("one", None)
+    two = run("two", 2)
+    assert set(one) == {j.job_id for j in jobs}
+    assert one == two, "records differ between 1 and 2 devices"
+    try:
+        run("resumed", 2, Crashing)
+        raise AssertionError("the crashing run did not crash")
+    except Crash:
+        pass
+    assert run("resumed", 2, resume=True) == one, "a sharded resume changed the records"
+    print("evaluator: identical records on 1 and 2 devices, and after a sharded resume")
+
+
+def check_errors(suite, out: Path) -> None:
+    """A batch that does not split over the devices is refused before any work."""
+    try:
+        slot_sharding(2, 3)
+        raise AssertionError("slot_sharding(2, 3) accepted 3 slots on 2 devices")
+    except ShardingError as e:
+        assert "batch=3" in str(e) and "multiple of 2" in str(e), e
+    configs, jobs = jobs_for(suite, ["ace"], 1)
+    try:
+        Evaluator(jobs, configs, None, suite.bank, SIM, out / "refused",
+                  RunSettings(batch=3, devices=2, progress=False))
+        raise AssertionError("Evaluator accepted batch=3 on 2 devices")
+    except ShardingError:
+        pass
+    assert not (out / "refused").exists(), "a refused run left its folder behind"
+    sh = SlotSharding.over(2)
+    x = sh.place(jnp.zeros((4, 3)))
+    assert slot_mesh(x) is sh.mesh and slot_mesh(sh.replicate(jnp.zeros(4))) is None
+    assert {s.data.shape for s in x.addressable_shards} == {(2, 3)}, x.addressable_shards
+
+
+def main(out: Path) -> None:
+    assert len(jax.devices()) == 2, jax.devices()
+    out.mkdir(parents=True, exist_ok=True)
+    suite = build_suite("demo", SIM)
+    report, seconds = {}, {}
+    for name, check in (("evaluator", lambda: check_evaluator(suite, out)),
+                        ("device", lambda: check_device(suite)),
+                        ("errors", lambda: check_errors(suite, out))):
+        t0 = time.perf_counter()
+        try:
+            check()
+            report[name] = "ok"
+        except Exception:  # reported per check, so each test names its own failure
+            report[name] = traceback.format_exc()
+        seconds[name] = round(time.perf_counter() - t0, 1)
+    report["seconds"] = seconds
+    (out / "report.json").write_text(json.dumps(report, indent=1))
+
+
+if __name__ == "__main__":
+    main(Path(sys.argv[1]))
