@@ -3,22 +3,24 @@
 A 1-D device ``Mesh`` with one axis, ``"slots"``. Every leaf of the slot state (leading axis B)
 is placed with ``NamedSharding(mesh, P("slots"))`` — B/n consecutive slots per device — and the
 data all slots share (the scene bank's boxes and navigable grids, the detector's labels) is
-replicated on every device. Nothing else changes: the device steps are the same ``jit``-ted,
-``vmap``-ped functions, and jit partitions them over the sharded slot axis (GSPMD), so each
-device computes its own slots; their outputs keep the slot sharding, which is what lets the
-state stay spread over the devices from one step to the next instead of being gathered.
+replicated on every device. The device steps stay the same jit-compiled, vmap-ped functions;
+given sharded inputs, each device computes its own slots and the outputs keep the slot
+sharding, so the state stays spread over the devices from one step to the next instead of being
+gathered.
+
+Two ways get there. The decision steps (acejax.policy.decision) are plain ``jit`` of a ``vmap``:
+GSPMD partitions them over the sharded axis and compiles no cross-device op. GSPMD alone is not
+enough for the perception steps: the box renderer's ``lax.map`` over chunks of the flattened
+B·V views (a loop that indexes the sharded axis) and its compaction of overflowing tiles across
+all views, and the detector's batched ``top_k``, make XLA all-gather their operands and render
+the whole batch on every device. ``observe``, ``remember`` and ``navigate``
+(acejax.run.device) therefore run their body under :func:`per_slot` (``jax.shard_map``): each
+device runs the unchanged single-device code on its own B/n slots with no communication, and
+loops stop when the device's own slots are done. They find the mesh from their arguments
+(:func:`slot_mesh`), so callers pass sharded arrays and nothing else.
 
 Arrays made on the host each step (numpy → ``jnp.asarray``) are uncommitted; jit moves them to
 the sharding it needs, so host code does not have to know about the mesh.
-
-GSPMD alone is not enough for every step: an op that mixes slots — the box renderer's
-``lax.map`` over chunks of the flattened B·V views and its compaction of overflowing tiles
-across all views, the detector's ``top_k`` — makes XLA all-gather its operands and compute the
-whole batch on every device. Steps with such ops run their body under :func:`per_slot`
-(``jax.shard_map``): each device runs the unchanged single-device code on its own B/n slots,
-with no communication at all, and loops stop when the device's own slots are done. The device
-steps find the mesh from their arguments (:func:`slot_mesh`), so callers pass sharded arrays
-and nothing else.
 
 ``SlotSharding.none()`` is the default of a run: no mesh, every method returns its input, and the
 run behaves exactly as without this module (one default device).

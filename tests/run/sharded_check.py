@@ -29,14 +29,14 @@ from acejax.mapping.state import init_map  # noqa: E402
 from acejax.memory.objects import ObjectMemory  # noqa: E402
 from acejax.memory.snapshots import SnapshotMemory  # noqa: E402
 from acejax.perception.detector import detector_scene  # noqa: E402
+from acejax.perception.queue import VLMQueue  # noqa: E402
+from acejax.perception.render_keys import SceneRenderer  # noqa: E402
+from acejax.perception.simulated import SimulatedVLM  # noqa: E402
 from acejax.policy.decision import (FrontierInputs, decide_batch, new_state,  # noqa: E402
                                     place_type_requests_batch, record_outcome_batch,
                                     reset_slots)
 from acejax.policy.params import ACEParams  # noqa: E402
 from acejax.run import device  # noqa: E402
-from acejax.perception.queue import VLMQueue  # noqa: E402
-from acejax.perception.render_keys import SceneRenderer  # noqa: E402
-from acejax.perception.simulated import SimulatedVLM  # noqa: E402
 from acejax.run.commands import jobs_for  # noqa: E402
 from acejax.run.driver import Evaluator, RunSettings, SlotsState  # noqa: E402
 from acejax.run.methods import method  # noqa: E402
@@ -73,7 +73,7 @@ def _assert_same(a, b, what):
             np.testing.assert_array_equal(x, y, err_msg=msg)
 
 
-# Decision steps left to GSPMD (plain jit of a vmap); the others run under per_slot (shard_map).
+# Steps left to GSPMD (plain jit of a vmap); observe, remember and navigate use per_slot.
 GSPMD_STEPS = ("place_type_requests", "record_outcome", "decide", "reset_slots", "refill")
 _COLLECTIVE = re.compile(r"\b(all-gather|all-reduce|all-to-all|collective-permute|"
                          r"reduce-scatter|collective-broadcast)(?:-start)?\(")
@@ -84,14 +84,14 @@ def _collectives(jitted, *args, **kw) -> dict:
     return dict(Counter(_COLLECTIVE.findall(jitted.lower(*args, **kw).compile().as_text())))
 
 
-def _assert_on_both(shard, tree, what, sharded=True):
-    """Every leaf lives on both devices (nothing was moved to device 0); with ``sharded``,
-    split on the slot axis."""
+def _assert_on_both(shard, tree, what):
+    """Every leaf lives on both devices (nothing was moved to device 0), split on the slot
+    axis."""
     devs = set(shard.mesh.devices.flat)
     for path, x in jax.tree_util.tree_leaves_with_path(tree):
         assert x.sharding.device_set == devs, f"{what}{jax.tree_util.keystr(path)} on {x.sharding}"
-    if sharded:
-        assert not shard.unsharded(tree), f"{what}: not split on the slot axis: {shard.unsharded(tree)}"
+    off = shard.unsharded(tree)
+    assert not off, f"{what}: not split on the slot axis: {off}"
 
 
 def check_device(suite) -> None:
