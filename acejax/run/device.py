@@ -4,6 +4,11 @@ and snapshot memories), move, and refill finished slots.
 Everything here is pure, batched over B slots, jit-compiled once per run configuration; the
 host driver (acejax.run.driver) calls these between its VLM rounds. The navigable grids live on
 the agent's map grid (acejax.run.bank), so a target is a map cell.
+
+Sharded runs (acejax.run.sharding): given slot arrays split over a mesh's "slots" axis and
+shared data replicated on it, every step computes each device's slots on that device and
+returns them split the same way. ``observe``, ``remember`` and ``target_fields`` do so under
+``per_slot`` (shard_map), since GSPMD would gather their batch; the others are plain jit.
 """
 
 from __future__ import annotations
@@ -27,7 +32,7 @@ from acejax.render.camera import camera_intrinsics, panorama_yaws
 from acejax.render.renderer import panorama_poses
 from acejax.render.types import BoxScene, Obs
 from acejax.run.navigate import heading, max_moves_for, walk
-from acejax.run.sharding import per_slot, slot_mesh
+from acejax.run.sharding import mesh_of, per_slot, slot_mesh, split_rows
 from acejax.world.geodesic import distance_field
 
 
@@ -37,8 +42,7 @@ def observe(boxes: BoxScene, maps: MapState, scene_idx: jax.Array, pose: jax.Arr
 
     boxes: the run's scenes; maps: MapState [B] (donated); scene_idx i32 [B]; pose f32 [B, 3]
     (x, y, yaw); coverage_range_m f32 [B] (per-slot, Eq. 21). Returns Obs [B, V], the updated
-    maps and Frontiers [B, M] with κ (Eq. 22). Slot arrays split over a mesh's "slots" axis
-    (acejax.run.sharding) are processed per device and stay split.
+    maps and Frontiers [B, M] with κ (Eq. 22).
     """
     return _observe(boxes, maps, scene_idx, pose, coverage_range_m, cam, slot_mesh(pose))
 
@@ -70,40 +74,72 @@ def _target_sources(reachable: jax.Array, origin_xy: jax.Array, cell_m: float,
     return jnp.where(jnp.any(near), near, nearest)
 
 
-def navigate(reachable: jax.Array, scene_idx: jax.Array, origin_xy: jax.Array, pose: jax.Array,
-             target_xy: jax.Array, radius_m: jax.Array, active: jax.Array, cell_m: float,
-             step_length_m: float):
-    """Move each active slot along the ground-truth shortest path towards its target.
+def target_fields(reachable: jax.Array, scene_idx: jax.Array, origin_xy: jax.Array,
+                  pose: jax.Array, target_xy: jax.Array, radius_m: jax.Array, cell_m: float):
+    """Geodesic fields f32 [n, nx, ny] (m) to each row's target: the reachable cells within
+    ``radius_m`` [n] of ``target_xy`` [n, 2] on scene ``scene_idx`` [n]. Exact wherever a walk
+    from ``pose`` [n, 3] towards the target reads them (``distance_field(exact_at=...)``) —
+    also from any later pose on that walk, so a slot keeps its field while its target stays.
 
-    reachable bool [S, nx, ny]; scene_idx i32 [B]; origin_xy f32 [B, 2] map grid origins;
-    pose f32 [B, 3]; target_xy f32 [B, 2]; radius_m f32 [B] (arrive within this distance of the
-    target); active bool [B]. Returns (pose' [B, 3], walked m [B], remaining m [B]: geodesic
-    distance still to go after the move, +inf when the target is unreachable). Sharded slots
-    run per device (each device's distance-field loop stops when its own slots converge).
-    """
-    return _navigate(reachable, scene_idx, origin_xy, pose, target_xy, radius_m, active,
-                     cell_m, step_length_m, slot_mesh(pose))
+    With ``reachable`` replicated over a mesh (a sharded run), the n rows are split over its
+    devices (padded to a multiple of their number), instead of every device computing all."""
+    mesh = mesh_of(reachable)
+    rows = (scene_idx, origin_xy, pose, target_xy, radius_m)
+    if mesh is None:
+        return _target_fields(reachable, *rows, cell_m, None)
+    n = scene_idx.shape[0]
+    return _target_fields(reachable, *split_rows(rows, mesh), cell_m, mesh)[:n]
 
 
-@partial(jax.jit, static_argnames=("cell_m", "step_length_m", "mesh"))
-def _navigate(reachable, scene_idx, origin_xy, pose, target_xy, radius_m, active, cell_m,
-              step_length_m, mesh):
+@partial(jax.jit, static_argnames=("cell_m", "mesh"))
+def _target_fields(reachable, scene_idx, origin_xy, pose, target_xy, radius_m, cell_m, mesh):
+    def one(reachable, s, origin, p, target, radius):
+        free = reachable[s]
+        cell = jnp.floor((p[:2] - origin) / cell_m).astype(jnp.int32)
+        return distance_field(free, _target_sources(free, origin, cell_m, target, radius), cell_m,
+                              exact_at=cell)
+
+    batched = jax.vmap(one, in_axes=(None, 0, 0, 0, 0, 0))
+    return per_slot(batched, mesh, shared=(0,))(reachable, scene_idx, origin_xy, pose,
+                                                 target_xy, radius_m)
+
+
+@jax.jit
+def put_rows(fields: jax.Array, rows: jax.Array, new: jax.Array) -> jax.Array:
+    """``fields`` [B, ...] with rows ``rows`` [n] replaced by ``new`` [n, ...] (a repeated row
+    index must carry the same value)."""
+    return fields.at[rows].set(new)
+
+
+@partial(jax.jit, static_argnames=("cell_m", "step_length_m"))
+def walk_fields(fields: jax.Array, origin_xy: jax.Array, pose: jax.Array, active: jax.Array,
+                cell_m: float, step_length_m: float):
+    """Move each active slot down its field f32 [B, nx, ny] (:func:`target_fields`) by at most
+    ``step_length_m`` of shortest path. origin_xy f32 [B, 2] map grid origins; pose f32 [B, 3];
+    active bool [B]. Returns (pose' [B, 3], walked m [B], remaining m [B]: geodesic distance
+    still to go after the move, +inf when the target is unreachable)."""
     moves = max_moves_for(step_length_m, cell_m)
 
-    def one(reachable, s, origin, p, target, radius, on):
-        free = reachable[s]
-        field = distance_field(free, _target_sources(free, origin, cell_m, target, radius), cell_m)
+    def one(field, origin, p, on):
         cell = jnp.floor((p[:2] - origin) / cell_m).astype(jnp.int32)
         end, walked = walk(field, cell, cell_m, jnp.float32(step_length_m), moves)
         moved = on & (walked > 0)
         xy = jnp.where(moved, origin + (end.astype(jnp.float32) + 0.5) * cell_m, p[:2])
         yaw = heading(p[:2], xy, p[2])
-        remaining = field[jnp.where(moved, end, cell)[0], jnp.where(moved, end, cell)[1]]
-        return jnp.concatenate([xy, yaw[None]]), jnp.where(moved, walked, 0.0), remaining
+        at = jnp.where(moved, end, cell)
+        return jnp.concatenate([xy, yaw[None]]), jnp.where(moved, walked, 0.0), field[at[0], at[1]]
 
-    batched = jax.vmap(one, in_axes=(None, 0, 0, 0, 0, 0, 0))
-    return per_slot(batched, mesh, shared=(0,))(reachable, scene_idx, origin_xy, pose,
-                                                 target_xy, radius_m, active)
+    return jax.vmap(one)(fields, origin_xy, pose, active)
+
+
+def navigate(reachable: jax.Array, scene_idx: jax.Array, origin_xy: jax.Array, pose: jax.Array,
+             target_xy: jax.Array, radius_m: jax.Array, active: jax.Array, cell_m: float,
+             step_length_m: float):
+    """Move each active slot along the ground-truth shortest path towards its target: the
+    fields of :func:`target_fields`, then :func:`walk_fields` (same arguments as theirs, B
+    rows). The driver keeps fields between steps instead and recomputes only new targets."""
+    fields = target_fields(reachable, scene_idx, origin_xy, pose, target_xy, radius_m, cell_m)
+    return walk_fields(fields, origin_xy, pose, active, cell_m, step_length_m)
 
 
 @partial(jax.jit, static_argnames=("cell_m",))
@@ -117,7 +153,7 @@ def remember(labels: DetectorScene, objects: ObjectMemory, snapshots: SnapshotMe
              scene_idx: jax.Array, pose: jax.Array, step: jax.Array, views: int):
     """Detect objects in the step's views, fuse them into O_t (Eq. 3) and rebuild S_t by set
     cover (Algorithm 1 lines 3-4). obs [B, V]; step i32 [B]. Returns (objects, snapshots,
-    detections [B, V]). Sharded slots run per device."""
+    detections [B, V])."""
     return _remember(labels, objects, snapshots, obs, scene_idx, pose, step, views,
                      slot_mesh(pose))
 
@@ -146,10 +182,11 @@ def _remember(labels, objects, snapshots, obs, scene_idx, pose, step, views, mes
 
 
 @jax.jit
-def refill(old, fresh_values, fresh: jax.Array):
-    """Slots where ``fresh`` [B] is True take ``fresh_values`` (a state pytree of the same
-    structure, leaves with a leading B); the others keep ``old`` (continuous batching)."""
-    def pick(new, cur):
-        return jnp.where(fresh.reshape((-1,) + (1,) * (cur.ndim - 1)), new, cur)
+def select(mask: jax.Array, new, old):
+    """Per slot, ``new`` where ``mask`` [B] is True, else ``old`` (pytrees of one structure,
+    leaves with a leading B): continuous batching's refill, and state updates that apply to
+    some slots of a step only."""
+    def pick(n, o):
+        return jnp.where(mask.reshape((-1,) + (1,) * (o.ndim - 1)), n, o)
 
-    return jax.tree_util.tree_map(pick, fresh_values, old)
+    return jax.tree_util.tree_map(pick, new, old)

@@ -13,11 +13,14 @@ GSPMD partitions them over the sharded axis and compiles no cross-device op. GSP
 enough for the perception steps: the box renderer's ``lax.map`` over chunks of the flattened
 B·V views (a loop that indexes the sharded axis) and its compaction of overflowing tiles across
 all views, and the detector's batched ``top_k``, make XLA all-gather their operands and render
-the whole batch on every device. ``observe``, ``remember`` and ``navigate``
-(acejax.run.device) therefore run their body under :func:`per_slot` (``jax.shard_map``): each
-device runs the unchanged single-device code on its own B/n slots with no communication, and
-loops stop when the device's own slots are done. They find the mesh from their arguments
-(:func:`slot_mesh`), so callers pass sharded arrays and nothing else.
+the whole batch on every device. ``observe`` and ``remember`` (acejax.run.device) therefore
+run their body under :func:`per_slot` (``jax.shard_map``): each device runs the unchanged
+single-device code on its own B/n slots with no communication, and loops stop when the
+device's own slots are done. So does ``target_fields``, whose n rows (the slots with a new
+navigation target) come gathered from the slots and would otherwise be computed whole, and
+redundantly, by every device: :func:`split_rows` pads and splits them. The steps find the mesh
+from their arguments (:func:`slot_mesh`, :func:`mesh_of`), so callers pass placed arrays and
+nothing else.
 
 Arrays made on the host each step (numpy → ``jnp.asarray``) are uncommitted; jit moves them to
 the sharding it needs, so host code does not have to know about the mesh.
@@ -31,6 +34,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
@@ -103,9 +107,7 @@ class SlotSharding:
 
     def check_batch(self, batch: int) -> None:
         """ShardingError unless ``batch`` slots split evenly over the devices."""
-        if batch % self.n_devices:
-            raise ShardingError(f"batch={batch}: the slots must split evenly over "
-                                f"{self.n_devices} devices (use a multiple of {self.n_devices})")
+        check_split(self.n_devices, batch)
 
     def place(self, state):
         """``state`` (a pytree whose leaves all have the same leading slot axis B) with every
@@ -140,26 +142,56 @@ class SlotSharding:
         return out
 
 
+def check_split(devices: int, batch: int) -> None:
+    """ShardingError unless ``devices`` >= 1 and ``batch`` slots split evenly over them (the
+    local devices are not looked at: for a host that plans work other hosts run)."""
+    if devices < 1:
+        raise ShardingError(f"devices={devices}: must be >= 1")
+    if batch % devices:
+        raise ShardingError(f"batch={batch}: the slots must split evenly over {devices} devices "
+                            f"(use a multiple of {devices})")
+
+
 def slot_sharding(devices: int | None, batch: int) -> SlotSharding:
     """The sharding of a run of ``batch`` slots: ``devices`` None → :meth:`SlotSharding.none`
     (today's single default device), else a mesh over the first ``devices`` local devices;
-    ShardingError when ``batch`` does not split evenly over them."""
+    ShardingError when ``batch`` does not split evenly over them or the host lacks them."""
     if devices is None:
         return SlotSharding.none()
-    sharding = SlotSharding.over(devices)
-    sharding.check_batch(batch)
-    return sharding
+    check_split(devices, batch)
+    return SlotSharding.over(devices)
+
+
+def mesh_of(x) -> Mesh | None:
+    """The slot mesh ``x`` is placed on (split or replicated), when it has several devices;
+    None otherwise (one device, uncommitted, a tracer inside jit, another mesh)."""
+    sh = getattr(x, "sharding", None)  # tracers have none (AttributeError → None)
+    if not isinstance(sh, NamedSharding) or sh.mesh.size < 2 or SLOTS not in sh.mesh.axis_names:
+        return None
+    return sh.mesh
 
 
 def slot_mesh(x) -> Mesh | None:
     """The mesh ``x`` (an array with a leading slot axis) is split over, when it is split on
     the ``"slots"`` axis of a mesh of several devices; None otherwise (one device,
-    uncommitted, or another layout), in which case plain jit applies."""
-    sh = getattr(x, "sharding", None)
-    if not isinstance(sh, NamedSharding) or sh.mesh.size < 2 or SLOTS not in sh.mesh.axis_names:
-        return None
-    spec = tuple(sh.spec)
-    return sh.mesh if spec and spec[0] == SLOTS else None
+    uncommitted, replicated, or another layout), in which case plain jit applies."""
+    mesh = mesh_of(x)
+    spec = tuple(x.sharding.spec) if mesh is not None else ()
+    return mesh if spec and spec[0] == SLOTS else None
+
+
+def split_rows(tree, mesh: Mesh):
+    """``tree`` (leaves with a common leading axis n) padded to a multiple of ``mesh``'s
+    devices by repeating its last row, and split over them; slice results back to ``[:n]``."""
+    n = jax.tree_util.tree_leaves(tree)[0].shape[0]
+    pad = -n % mesh.size
+
+    def grow(a):
+        a = jnp.asarray(a)
+        return jnp.concatenate([a, jnp.repeat(a[-1:], pad, 0)]) if pad else a
+
+    return jax.device_put(jax.tree_util.tree_map(grow, tree),
+                          NamedSharding(mesh, PartitionSpec(SLOTS)))
 
 
 def per_slot(body, mesh: Mesh | None, shared: tuple[int, ...] = ()):

@@ -41,7 +41,7 @@ from acejax.run.commands import jobs_for  # noqa: E402
 from acejax.run.driver import Evaluator, RunSettings, SlotsState  # noqa: E402
 from acejax.run.methods import method  # noqa: E402
 from acejax.run.sharding import (ShardingError, SlotSharding, slot_mesh,  # noqa: E402
-                                 slot_sharding)
+                                 slot_sharding, split_rows)
 from acejax.tasks.suites import build_suite  # noqa: E402
 
 SIM = SimConfig(camera=CameraConfig(width=64, height=64))
@@ -73,8 +73,9 @@ def _assert_same(a, b, what):
             np.testing.assert_array_equal(x, y, err_msg=msg)
 
 
-# Steps left to GSPMD (plain jit of a vmap); observe, remember and navigate use per_slot.
-GSPMD_STEPS = ("place_type_requests", "record_outcome", "decide", "reset_slots", "refill")
+# Steps left to GSPMD (plain jit); observe, remember and target_fields use per_slot.
+GSPMD_STEPS = ("place_type_requests", "record_outcome", "decide", "reset_slots", "select",
+               "put_rows", "walk_fields")
 _COLLECTIVE = re.compile(r"\b(all-gather|all-reduce|all-to-all|collective-permute|"
                          r"reduce-scatter|collective-broadcast)(?:-start)?\(")
 
@@ -159,20 +160,28 @@ def check_device(suite) -> None:
                                     st.pose[:, :2], jnp.asarray(t), jnp.full((B,), -1, jnp.int32))
         chosen = np.asarray(dec.chosen)
         goal = np.asarray(fr.target_xy)[np.arange(B), np.maximum(chosen, 0)]
-        nav_args = (reach, st.scene, maps.origin[:, :2], st.pose, jnp.asarray(goal),
-                    jnp.zeros(B, jnp.float32), jnp.asarray(~np.asarray(dec.none_selectable)))
+        # Navigation as the driver does it: fields of the slots with a new target (here one
+        # row, padded to the 2 devices), put into the [B] fields, then every slot walks.
+        idx = jnp.asarray([1], jnp.int32)
+        rows = (st.scene[idx], maps.origin[idx, :2], st.pose[idx], jnp.asarray(goal)[idx],
+                jnp.zeros(1, jnp.float32))
         if mesh is not None:
-            comm["navigate"] = _collectives(device._navigate, *nav_args, SIM.map.voxel_m,
-                                            SIM.step_length_m, mesh)
-        pose2, walked2, remaining = device.navigate(*nav_args, cell_m=SIM.map.voxel_m,
-                                                    step_length_m=SIM.step_length_m)
+            comm["target_fields"] = _collectives(device._target_fields, reach,
+                                                 *split_rows(rows, mesh), SIM.map.voxel_m, mesh)
+        new_fields = device.target_fields(reach, *rows, cell_m=SIM.map.voxel_m)
+        fields = shard.place(jnp.full((B,) + bank.reachable.shape[1:], jnp.inf, jnp.float32))
+        fields = call("put_rows", device.put_rows, fields, idx, new_fields)
+        moving = jnp.asarray(~np.asarray(dec.none_selectable))
+        pose2, walked2, remaining = call("walk_fields", device.walk_fields, fields,
+                                         maps.origin[:, :2], st.pose, moving,
+                                         cell_m=SIM.map.voxel_m, step_length_m=SIM.step_length_m)
         status, history = call("reset_slots", reset_slots, status, history,
                                jnp.asarray([True, False]))
         new = SlotsState(pose2, st.scene, maps, status, history, objects, snapshots, st.params)
-        refilled = call("refill", device.refill, new, shard.place(state()),
-                        jnp.asarray([False, True]))
+        refilled = call("select", device.select, jnp.asarray([False, True]),
+                        shard.place(state()), new)
         return dict(obs=obs, frontiers=fr, det=det, need=need, dec=dec, state=new,
-                    walked=walked2, remaining=remaining, refilled=refilled)
+                    fields=fields, walked=walked2, remaining=remaining, refilled=refilled)
 
     shard_now = [None]
     one = step(SlotSharding.none())
@@ -185,40 +194,41 @@ def check_device(suite) -> None:
         _assert_same(one[k], two[k], k)
     # Everything a step returns is split over both devices, except record_outcome's constant
     # "pending" flags (GSPMD replicates a constant; decide's outputs are split again).
-    for k in ("obs", "state", "refilled", "dec", "det", "frontiers", "need", "walked",
+    for k in ("obs", "state", "refilled", "dec", "det", "frontiers", "need", "fields", "walked",
               "remaining"):
         _assert_on_both(shard, two[k], k)
-    assert set(comm) == {"observe", "remember", "navigate"} | set(GSPMD_STEPS), comm
+    assert set(comm) == {"observe", "remember", "target_fields"} | set(GSPMD_STEPS), comm
     talking = {k: v for k, v in comm.items() if v}
     assert not talking, f"steps whose sharded programs communicate: {talking}"
     print("device functions: identical on 1 and 2 devices; split over both; no communication")
 
 
 def check_evaluator(suite, out: Path) -> None:
-    """A demo run (ace and baseline-2 on an OVON and an EQA episode, B=2, budget 3, 64²) gives
-    the same episodes.jsonl on 1 device and sharded over 2, also when killed and resumed. The
-    runs share one VLM reply cache (answers are deterministic; the sharded runs then pay no
-    prompt rendering), so any difference in records comes from the device steps."""
+    """A demo run (an OVON episode under ace and baseline-2, then an EQA question under ace in
+    the first slot freed; B=2, budget 3, 64²) gives the same episodes.jsonl on 1 device and
+    sharded over 2, also when killed and resumed.
+    Each run has its own VLM reply cache (in its folder), as a real run does: the records
+    count the requests answered from the cache, so they are compared whole."""
     configs, all_jobs = jobs_for(suite, ["ace", "baseline-2"])
-    pick = {"eqa", "ovon"}
-    jobs = []
-    for j in all_jobs:  # the first EQA and first OVON episode under both methods
-        if j.task in pick and sum(x.task == j.task for x in jobs) < 2:
-            jobs.append(j)
-    assert len(jobs) == 4
+    jobs = [j for j in all_jobs if j.task == "ovon"][:2] + [j for j in all_jobs
+                                                            if j.task == "eqa"][:1]
+    assert [(j.task, j.config_name) for j in jobs] == [
+        ("ovon", "ace"), ("ovon", "baseline-2"), ("eqa", "ace")], jobs
 
     class Crash(Exception):
         pass
 
+    crash_at = [None]
+
     class Crashing(Evaluator):
         def step(self):
-            if self.global_step == 3:
+            if self.global_step == crash_at[0]:
                 raise Crash
             super().step()
 
     def run(name, devices, cls=Evaluator, resume=False):
         d = out / name
-        queue = _queue(suite.bank, out / "cache.sqlite")
+        queue = _queue(suite.bank, d / "cache.sqlite")
         settings = RunSettings(batch=B, budget_eqa=3, budget_goal=3, checkpoint_every=2,
                                progress=False, devices=devices)
         try:
@@ -226,20 +236,28 @@ def check_evaluator(suite, out: Path) -> None:
             recs = ev.run(resume=resume)
             if devices:
                 _assert_on_both(ev.shard, ev.state, "evaluator state")
-            return {r["job_id"]: r for r in recs}
+            return {r["job_id"]: r for r in recs}, ev.global_step
         finally:
             queue.close()
 
-    one = run("one", None)
-    two = run("two", 2)
+    one, steps = run("one", None)
+    two, _ = run("two", 2)
     assert set(one) == {j.job_id for j in jobs}
     assert one == two, "records differ between 1 and 2 devices"
+    # Killed at the last checkpoint before the end (right after it, so that no step is redone:
+    # a redone step's requests would be cache hits and change the records' accounting), which
+    # holds the EQA job in progress: the resumed run restores sharded state and steps on.
+    crash_at[0] = (steps - 1) // 2 * 2
+    assert crash_at[0] >= 2, steps
     try:
         run("resumed", 2, Crashing)
         raise AssertionError("the crashing run did not crash")
     except Crash:
         pass
-    assert run("resumed", 2, resume=True) == one, "a sharded resume changed the records"
+    done = (out / "resumed" / "episodes.jsonl").read_text().count("\n")
+    assert done < len(jobs), "every job finished before the crash: the resume restores nothing"
+    resumed, _ = run("resumed", 2, resume=True)
+    assert resumed == one, "a sharded resume changed the records"
     print("evaluator: identical records on 1 and 2 devices, and after a sharded resume")
 
 
