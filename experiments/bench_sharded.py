@@ -102,7 +102,7 @@ def bench_observe(B: int, shard, bank, walks, walk_scene, sim, warmup: int) -> f
     maps = init_map((bank.bounds_lo[scene], bank.bounds_hi[scene]), sim.map)
     cov = jnp.full((B,), maps.spec.coverage_range_m, jnp.float32)
     maps, scene_d, cov = shard.place((maps, jnp.asarray(scene), cov))
-    boxes = shard.replicate(bank.boxes)
+    boxes = shard.replicate(bank.geometry)
     poses = [shard.place(jnp.asarray(walks[pick, t])) for t in range(walks.shape[1])]
     for t in range(warmup):
         _, maps, _ = device.observe(boxes, maps, scene_d, poses[t], cov, sim.camera)

@@ -200,6 +200,8 @@ def run_shard(work: ShardWork, task: ShardTask) -> ShardResult:
     t0 = time.time()
     for name, value in work.env:
         os.environ[name] = value
+    from acejax import compile_cache
+    compile_cache.enable()  # a fresh worker per shard: load what earlier shards compiled
     folder = Path(task.folder)
     folder.mkdir(parents=True, exist_ok=True)
     attempt = _note_attempt(folder)
@@ -294,7 +296,8 @@ def _single_host(ray, address: str) -> bool:
 
 
 def run_sharded(jobs: list[Job], configs, bank, sim, settings, out, vlm: VLMSpec,
-                options: RayOptions, *, resume: bool = False, cache_path=None, plan_settings: dict | None = None, log=sys.stderr) -> ShardedRun:
+                options: RayOptions, *, resume: bool = False, cache_path=None,
+                plan_settings: dict | None = None, log=sys.stderr) -> ShardedRun:
     """Run ``jobs`` in shards on Ray and merge them into ``OUT/episodes.jsonl``.
 
     ``plan_settings`` (JSON values) are what the results depend on; a resumed run must pass
@@ -307,6 +310,11 @@ def run_sharded(jobs: list[Job], configs, bank, sim, settings, out, vlm: VLMSpec
     ray = require_ray()
     if not jobs:
         raise ShardError("a sharded run needs at least one job")
+    if bank.boxes is None:
+        # Warp meshes live in one process's memory: a worker would have to load the scans
+        # itself, which a shard does not do yet.
+        raise ShardError("--ray runs procedural scenes only: mesh scenes (--suite files) hold "
+                         "Warp meshes of this process; run them without --ray")
     out = Path(out).absolute()
     out.mkdir(parents=True, exist_ok=True)
     if not resume and (out / "episodes.jsonl").exists():

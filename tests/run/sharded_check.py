@@ -38,11 +38,14 @@ from acejax.policy.decision import (FrontierInputs, decide_batch, new_state,  # 
 from acejax.policy.params import ACEParams  # noqa: E402
 from acejax.run import device  # noqa: E402
 from acejax.run.commands import jobs_for  # noqa: E402
+from acejax.run.bank import SceneBank  # noqa: E402
 from acejax.run.driver import Evaluator, RunSettings, SlotsState  # noqa: E402
 from acejax.run.methods import method  # noqa: E402
 from acejax.run.sharding import (ShardingError, SlotSharding, slot_mesh,  # noqa: E402
                                  slot_sharding, split_rows)
 from acejax.tasks.suites import build_suite  # noqa: E402
+from acejax.world.mesh import house_mesh  # noqa: E402
+from acejax.world.mesh_scene import MeshSceneSource  # noqa: E402
 
 SIM = SimConfig(camera=CameraConfig(width=64, height=64))
 B = 2  # one slot per device
@@ -135,7 +138,7 @@ def check_device(suite) -> None:
         shard_now[0] = shard
         mesh = shard.mesh
         st = shard.place(state())
-        boxes, reach, lab = shard.replicate((bank.boxes, bank.reachable, labels))
+        boxes, reach, lab = shard.replicate((bank.geometry, bank.reachable, labels))
         if mesh is not None:  # the public steps' programs, checked for communication
             comm["observe"] = _collectives(device._observe, boxes, st.maps, st.scene, st.pose,
                                            st.params.coverage_range_m, SIM.camera, mesh)
@@ -262,7 +265,8 @@ def check_evaluator(suite, out: Path) -> None:
 
 
 def check_errors(suite, out: Path) -> None:
-    """A batch that does not split over the devices is refused before any work."""
+    """A batch that does not split over the devices is refused before any work; so are mesh
+    scenes over several devices."""
     try:
         slot_sharding(2, 3)
         raise AssertionError("slot_sharding(2, 3) accepted 3 slots on 2 devices")
@@ -277,6 +281,16 @@ def check_errors(suite, out: Path) -> None:
         pass
     assert not (out / "refused").exists(), "a refused run left its folder behind"
     sh = SlotSharding.over(2)
+    house = suite.bank[suite.bank.keys[0]].house
+    meshes = SceneBank(["scan"], SIM, meshes={"scan": MeshSceneSource(
+        house_mesh(house), np.array([[*house.start_xy, 0.0]]))})
+    try:
+        meshes.placed(sh.replicated)
+        raise AssertionError("a mesh bank (Warp meshes of one device) was replicated")
+    except ShardingError as e:
+        assert "without --devices" in str(e), e
+    finally:
+        meshes.close()
     x = sh.place(jnp.zeros((4, 3)))
     assert slot_mesh(x) is sh.mesh and slot_mesh(sh.replicate(jnp.zeros(4))) is None
     assert {s.data.shape for s in x.addressable_shards} == {(2, 3)}, x.addressable_shards
