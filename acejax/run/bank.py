@@ -20,10 +20,12 @@ Device geometry (``geometry``): a run of procedural houses only renders with the
 
 from __future__ import annotations
 
+import copy
 import os
 from dataclasses import dataclass, field
 from typing import Mapping
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -175,6 +177,24 @@ class SceneBank:
             return self.scenes[self.index[key]]
         except KeyError:
             raise SceneKeyError(f"scene {key!r} is not in this run's bank") from None
+
+    def placed(self, sharding) -> "SceneBank":
+        """This bank with its device arrays (geometry, reachable) put with ``sharding`` (e.g.
+        replicated over a mesh, acejax.run.sharding); the host-side scenes are shared, not
+        copied. ``sharding`` None: this bank itself. A mesh geometry stays on one device: its
+        Warp meshes live in one device's memory, so a sharding over several is refused."""
+        if sharding is None:
+            return self
+        if self.renderer == "mesh" and len(sharding.device_set) > 1:
+            from acejax.run.sharding import ShardingError
+            mesh_keys = [s.key for s in self.scenes if s.level is not None]
+            raise ShardingError(f"devices={len(sharding.device_set)}: mesh scenes ({mesh_keys[0]}"
+                                f"{', ...' if len(mesh_keys) > 1 else ''}) render with Warp "
+                                "meshes held by one device; run them without --devices")
+        out = copy.copy(self)
+        out.geometry, out.reachable = jax.device_put((self.geometry, self.reachable), sharding)
+        out.boxes = out.geometry if self.boxes is not None else None
+        return out
 
     def houses(self) -> dict[str, House]:
         return {s.key: s.house for s in self.scenes}

@@ -31,6 +31,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--model", default=None, help="model name for --vlm openai (default gpt-4o)")
     p.add_argument("--base-url", default=None, help="OpenAI-compatible base URL (vLLM, ...)")
     p.add_argument("--batch", type=int, default=8, help="slots B")
+    p.add_argument("--devices", type=int, default=None,
+                   help="shard the B slots over the first N local devices (B divisible by N; "
+                        "default: one device)")
     p.add_argument("--episodes", type=int, default=None, help="first N episodes of the suite")
     p.add_argument("--seed", type=int, default=0, help="simulated VLM seed")
     p.add_argument("--budget", type=int, default=None, help="decision steps per (sub)task")
@@ -131,6 +134,18 @@ def main(args) -> int:
     except ConfigError as e:
         raise SystemExit(f"acejax run: {e}")
     check_not_sharded(out, args.resume, ray_opts, "acejax run")
+    if args.devices is not None:  # before any work; with --ray each worker has its own devices
+        from acejax.run.sharding import ShardingError, check_split, slot_sharding
+        try:
+            if ray_opts is None:
+                slot_sharding(args.devices, args.batch)
+            else:
+                check_split(args.devices, args.batch)
+        except ShardingError as e:
+            raise SystemExit(f"acejax run: --devices: {e}") from None
+        if args.suite == FILES_SUITE and args.devices > 1:
+            raise SystemExit("acejax run: --devices: mesh scenes (--suite files) render with "
+                             "Warp meshes held by one device; run them without --devices")
     t0 = time.time()
     sim = SimConfig(camera=CameraConfig(width=args.resolution, height=args.resolution))
     if args.suite == FILES_SUITE:
@@ -149,7 +164,7 @@ def main(args) -> int:
     configs, jobs = jobs_for(suite, methods, args.episodes)
     settings = RunSettings(batch=args.batch, checkpoint_every=args.checkpoint_every,
                            progress=not args.no_progress, budget_eqa=suite.spec.budget_eqa,
-                           budget_goal=suite.spec.budget_goal)
+                           budget_goal=suite.spec.budget_goal, devices=args.devices)
     if args.budget is not None:
         settings.budget_eqa = settings.budget_goal = args.budget
     if ray_opts is not None:

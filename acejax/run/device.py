@@ -4,6 +4,11 @@ and snapshot memories), move, and refill finished slots.
 Everything here is pure, batched over B slots, jit-compiled once per run configuration; the
 host driver (acejax.run.driver) calls these between its VLM rounds. The navigable grids live on
 the agent's map grid (acejax.run.bank), so a target is a map cell.
+
+Sharded runs (acejax.run.sharding): given slot arrays split over a mesh's "slots" axis and
+shared data replicated on it, every step computes each device's slots on that device and
+returns them split the same way. ``observe``, ``remember`` and ``target_fields`` do so under
+``per_slot`` (shard_map), since GSPMD would gather their batch; the others are plain jit.
 """
 
 from __future__ import annotations
@@ -28,6 +33,7 @@ from acejax.render.mesh import MeshScene, render_mesh
 from acejax.render.renderer import panorama_poses
 from acejax.render.types import BoxScene, Obs
 from acejax.run.navigate import heading, max_moves_for, walk
+from acejax.run.sharding import mesh_of, per_slot, slot_mesh, split_rows
 from acejax.world.geodesic import distance_field
 
 
@@ -40,7 +46,6 @@ def render(scene: BoxScene | MeshScene, scene_idx: jax.Array, T_c2w: jax.Array, 
     return render_boxes(scene, scene_idx, T_c2w, K, width, height)
 
 
-@partial(jax.jit, static_argnames=("cam",), donate_argnums=(1,))
 def observe(geometry: BoxScene | MeshScene, maps: MapState, scene_idx: jax.Array,
             pose: jax.Array, coverage_range_m: jax.Array,
             cam: CameraConfig) -> tuple[Obs, MapState, Frontiers]:
@@ -51,10 +56,18 @@ def observe(geometry: BoxScene | MeshScene, maps: MapState, scene_idx: jax.Array
     (per-slot, Eq. 21). Returns Obs [B, V], the updated maps and Frontiers [B, M] with κ
     (Eq. 22).
     """
-    T = panorama_poses(pose, cam)
-    obs = render(geometry, scene_idx, T, camera_intrinsics(cam), cam.width, cam.height)
-    maps, fr = jax.vmap(map_step)(maps, obs, pose, coverage_range_m)
-    return obs, maps, fr
+    return _observe(geometry, maps, scene_idx, pose, coverage_range_m, cam, slot_mesh(pose))
+
+
+@partial(jax.jit, static_argnames=("cam", "mesh"), donate_argnums=(1,))
+def _observe(geometry, maps, scene_idx, pose, coverage_range_m, cam, mesh):
+    def body(geometry, maps, scene_idx, pose, coverage_range_m):
+        T = panorama_poses(pose, cam)
+        obs = render(geometry, scene_idx, T, camera_intrinsics(cam), cam.width, cam.height)
+        maps, fr = jax.vmap(map_step)(maps, obs, pose, coverage_range_m)
+        return obs, maps, fr
+
+    return per_slot(body, mesh, shared=(0,))(geometry, maps, scene_idx, pose, coverage_range_m)
 
 
 def _target_sources(reachable: jax.Array, origin_xy: jax.Array, cell_m: float,
@@ -77,20 +90,34 @@ def _target_sources(reachable: jax.Array, origin_xy: jax.Array, cell_m: float,
     return jnp.where(jnp.any(near), near, nearest)
 
 
-@partial(jax.jit, static_argnames=("cell_m",))
 def target_fields(reachable: jax.Array, scene_idx: jax.Array, origin_xy: jax.Array,
                   pose: jax.Array, target_xy: jax.Array, radius_m: jax.Array, cell_m: float):
     """Geodesic fields f32 [n, nx, ny] (m) to each row's target: the reachable cells within
     ``radius_m`` [n] of ``target_xy`` [n, 2] on scene ``scene_idx`` [n]. Exact wherever a walk
     from ``pose`` [n, 3] towards the target reads them (``distance_field(exact_at=...)``) —
-    also from any later pose on that walk, so a slot keeps its field while its target stays."""
-    def one(s, origin, p, target, radius):
+    also from any later pose on that walk, so a slot keeps its field while its target stays.
+
+    With ``reachable`` replicated over a mesh (a sharded run), the n rows are split over its
+    devices (padded to a multiple of their number), instead of every device computing all."""
+    mesh = mesh_of(reachable)
+    rows = (scene_idx, origin_xy, pose, target_xy, radius_m)
+    if mesh is None:
+        return _target_fields(reachable, *rows, cell_m, None)
+    n = scene_idx.shape[0]
+    return _target_fields(reachable, *split_rows(rows, mesh), cell_m, mesh)[:n]
+
+
+@partial(jax.jit, static_argnames=("cell_m", "mesh"))
+def _target_fields(reachable, scene_idx, origin_xy, pose, target_xy, radius_m, cell_m, mesh):
+    def one(reachable, s, origin, p, target, radius):
         free = reachable[s]
         cell = jnp.floor((p[:2] - origin) / cell_m).astype(jnp.int32)
         return distance_field(free, _target_sources(free, origin, cell_m, target, radius), cell_m,
                               exact_at=cell)
 
-    return jax.vmap(one)(scene_idx, origin_xy, pose, target_xy, radius_m)
+    batched = jax.vmap(one, in_axes=(None, 0, 0, 0, 0, 0))
+    return per_slot(batched, mesh, shared=(0,))(reachable, scene_idx, origin_xy, pose,
+                                                 target_xy, radius_m)
 
 
 @jax.jit
@@ -138,27 +165,36 @@ def geodesic_to(reachable: jax.Array, scene_idx: jax.Array, sources: jax.Array, 
     return jax.vmap(lambda s, src: distance_field(reachable[s], src, cell_m))(scene_idx, sources)
 
 
-@partial(jax.jit, static_argnames=("views",), donate_argnums=(1, 2))
 def remember(labels: DetectorScene, objects: ObjectMemory, snapshots: SnapshotMemory, obs: Obs,
              scene_idx: jax.Array, pose: jax.Array, step: jax.Array, views: int):
     """Detect objects in the step's views, fuse them into O_t (Eq. 3) and rebuild S_t by set
     cover (Algorithm 1 lines 3-4). obs [B, V]; step i32 [B]. Returns (objects, snapshots,
     detections [B, V])."""
-    vid = view_ids(jnp.broadcast_to(scene_idx[:, None], obs.T_c2w.shape[:2]), obs.T_c2w)
-    det = detect_views(labels, scene_idx, obs.instance, vid)
-    H, W = obs.depth.shape[-2:]
+    return _remember(labels, objects, snapshots, obs, scene_idx, pose, step, views,
+                     slot_mesh(pose))
 
-    def one(mem, snap, d, depth, K, T, p, t):
-        mem, assigned = update_objects(mem, d, depth, K, T, t)
-        xy = jnp.broadcast_to(p[:2], (views, 2))
-        yaw = panorama_yaws(p[2], views)
-        area = d.area.astype(jnp.float32) / float(H * W)
-        snap = update_snapshots(snap, mem, assigned, area, xy, yaw, T, t)
-        return mem, snap
 
-    objects, snapshots = jax.vmap(one)(objects, snapshots, det, obs.depth, obs.K, obs.T_c2w,
-                                       pose, step)
-    return objects, snapshots, det
+@partial(jax.jit, static_argnames=("views", "mesh"), donate_argnums=(1, 2))
+def _remember(labels, objects, snapshots, obs, scene_idx, pose, step, views, mesh):
+    def body(labels, objects, snapshots, obs, scene_idx, pose, step):
+        vid = view_ids(jnp.broadcast_to(scene_idx[:, None], obs.T_c2w.shape[:2]), obs.T_c2w)
+        det = detect_views(labels, scene_idx, obs.instance, vid)
+        H, W = obs.depth.shape[-2:]
+
+        def one(mem, snap, d, depth, K, T, p, t):
+            mem, assigned = update_objects(mem, d, depth, K, T, t)
+            xy = jnp.broadcast_to(p[:2], (views, 2))
+            yaw = panorama_yaws(p[2], views)
+            area = d.area.astype(jnp.float32) / float(H * W)
+            snap = update_snapshots(snap, mem, assigned, area, xy, yaw, T, t)
+            return mem, snap
+
+        objects, snapshots = jax.vmap(one)(objects, snapshots, det, obs.depth, obs.K,
+                                           obs.T_c2w, pose, step)
+        return objects, snapshots, det
+
+    return per_slot(body, mesh, shared=(0,))(labels, objects, snapshots, obs, scene_idx, pose,
+                                             step)
 
 
 @jax.jit

@@ -56,6 +56,7 @@ from acejax.run.bank import SceneBank
 from acejax.run.checkpoint import Checkpoints
 from acejax.run.jobs import Job
 from acejax.run.records import RecordWriter, read_records
+from acejax.run.sharding import slot_sharding
 from acejax.tasks.navigation import instance_id_of
 
 log = logging.getLogger(__name__)
@@ -84,6 +85,7 @@ class RunSettings:
     checkpoint_every: int = 10  # steps
     record_decisions: bool = True
     progress: bool = True
+    devices: int | None = None  # shard the slots over this many local devices (None: one)
 
 
 @dataclass
@@ -139,20 +141,22 @@ class Evaluator:
         self.jobs = {j.job_id: j for j in jobs}
         self.order = ids
         self.configs = configs
+        self.shard = slot_sharding(settings.devices, settings.batch)  # slot axis over devices
+        bank = bank.placed(self.shard.replicated)  # scene data on every device
         self.queue, self.bank, self.sim, self.settings = queue, bank, sim, settings
         self.out = Path(out_dir)
         self.out.mkdir(parents=True, exist_ok=True)
         self.B = settings.batch
-        self.labels = detector_scene([s.house for s in bank.scenes])
+        self.labels = self.shard.replicate(detector_scene([s.house for s in bank.scenes]))
         self.slots: list[_Slot | None] = [None] * self.B
         self.cursor = 0
         self.global_step = 0
         self.done_ids: set[str] = set()
-        self.state = self._blank_state([0] * self.B, [0] * self.B)
+        self.state = self.shard.place(self._blank_state([0] * self.B, [0] * self.B))
         # Navigation fields per slot, kept while the slot's target (x, y, radius, scene) stays:
         # a decision is walked over several steps, and a field costs more than the walk.
         nx, ny = self.bank.reachable.shape[1:]
-        self._nav_fields = jnp.full((self.B, nx, ny), jnp.inf, jnp.float32)
+        self._nav_fields = self.shard.place(jnp.full((self.B, nx, ny), jnp.inf, jnp.float32))
         self._nav_key = np.full((self.B, 4), np.nan)
         self._t0 = time.time()
         self._steps_timed = 0
@@ -213,6 +217,7 @@ class Evaluator:
                            maps=blank.maps, status=blank.status, history=blank.history,
                            objects=blank.objects, snapshots=blank.snapshots, params=blank.params)
         self.state = device.select(jnp.asarray(fresh), blank, self.state)
+        self.state = self.shard.place(self.state)
         for b in np.flatnonzero(fresh):
             self._start_subtask(int(b))
 
@@ -576,7 +581,7 @@ class Evaluator:
     def _restore(self, ck: Checkpoints) -> None:
         like = self.state
         dev, host = ck.restore(like)
-        self.state = dev
+        self.state = self.shard.place(dev)
         self.cursor, self.global_step = host["cursor"], host["global_step"]
         freed = []
         for b, d in enumerate(host["slots"]):
