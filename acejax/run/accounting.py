@@ -86,6 +86,10 @@ class JobAccount:
             f["crop_checks"] += 1
             f["crops_passed"] += bool(v.get("sufficient") and v.get("answer"))
 
+    def count_request_error(self) -> None:
+        """A request the agent could not form (the driver fell back for this step)."""
+        self.kinds["request_errors"] = self.kinds.get("request_errors", 0) + 1
+
     def on_plan(self, stop: bool, approaching_point: bool) -> None:
         """The step's plan: a proposal that became the approach target is a navigation cue; a
         stop right after a passed close-range check is terminal (goal funnels)."""

@@ -13,7 +13,8 @@ One decision step for all running slots (paper Algorithm 1, batched):
     host    finish     metrics of stopped (sub)tasks, records, refill freed slots
 
 The host boundary is crossed with numpy arrays once per phase. A slot that finishes takes the
-next job at once (``device.select`` on the freed slots); idle slots at the end compute but are masked. Every finished
+next job at once (``device.select`` on the freed slots); idle slots at the end compute but are
+masked. Every finished
 job is appended to ``episodes.jsonl``; device and host state are checkpointed every N steps,
 and a resumed run skips the jobs already recorded, so no job is lost or repeated.
 
@@ -266,7 +267,7 @@ class Evaluator:
                 asks.pop(b, None)
             except RequestError as e:
                 slot = self.slots[b]
-                slot.account.kinds["request_errors"] = slot.account.kinds.get("request_errors", 0) + 1
+                slot.account.count_request_error()
                 log.warning("%s step %d: %s; falling back", slot.job.job_id, slot.t, e)
                 results[b] = fallback(b) if fallback else None
                 asks.pop(b, None)
@@ -427,8 +428,7 @@ class Evaluator:
             if walked_np[b] > 0:
                 slot.trajectory.append([_r(float(pose_np[b, 0]), 3), _r(float(pose_np[b, 1]), 3)])
             slot.t += 1
-            budget = self.settings.budget_eqa if slot.job.answer_oriented else self.settings.budget_goal
-            if b not in stops and slot.t >= budget:
+            if b not in stops and slot.t >= self._budget(slot):
                 stops[b] = StepPlan(stop=True)
         self._finish(stops, views)
         self.global_step += 1
@@ -527,11 +527,14 @@ class Evaluator:
         if freed:
             self._fill(freed)
 
+    def _budget(self, slot: _Slot) -> int:
+        """Decision steps of the slot's (sub)task."""
+        return self.settings.budget_eqa if slot.job.answer_oriented else self.settings.budget_goal
+
     def _stop_reason(self, slot: _Slot) -> str:
         if slot.agent.phase == DONE:
             return "commit"
-        budget = self.settings.budget_eqa if slot.job.answer_oriented else self.settings.budget_goal
-        return "budget" if slot.t >= budget else "no_frontier"
+        return "budget" if slot.t >= self._budget(slot) else "no_frontier"
 
     def _subtask_outcome(self, slot: _Slot, b: int) -> dict:
         xy = np.asarray(self.state.pose)[b, :2]
