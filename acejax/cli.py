@@ -26,6 +26,7 @@ COMMANDS: dict[str, str] = {
 BENCHES: dict[str, str] = {
     "mapping": "acejax.mapping.bench",
     "render": "acejax.render.bench",
+    "run": "acejax.run.bench",
 }
 EXIT_USAGE = 2
 # Disk errors worth one line (the run resumes once there is room or permission).

@@ -56,6 +56,7 @@ from acejax.run.bank import SceneBank
 from acejax.run.checkpoint import Checkpoints
 from acejax.run.jobs import Job
 from acejax.run.oracle import oracle_hint
+from acejax.run.phases import NO_CLOCK, PhaseClock, NoClock
 from acejax.run.progress import RunProgress
 from acejax.run.records import RecordWriter, read_run_records
 from acejax.run.sharding import slot_sharding
@@ -118,6 +119,14 @@ class _Slot:
                 "shortest_m": self.shortest_m}
 
 
+def batch_bucket(batch: int, devices: int | None = None) -> int:
+    """The compile bucket of a batch size: the next power of two (a multiple of ``devices``
+    when the slots are sharded over a number of devices that is not one)."""
+    b = 1 << max(int(batch) - 1, 0).bit_length()
+    d = devices or 1
+    return b if b % d == 0 else -(-int(batch) // d) * d
+
+
 def _r(x, nd: int = 5):
     """Round floats for records (results are compared bit-for-bit across runs)."""
     if isinstance(x, (list, tuple)):
@@ -136,7 +145,8 @@ class Evaluator:
     """Runs ``jobs`` (each naming one of ``configs``) through B slots with ``queue``."""
 
     def __init__(self, jobs: list[Job], configs: list[ACEConfig], queue: VLMQueue,
-                 bank: SceneBank, sim: SimConfig, out_dir, settings: RunSettings = RunSettings()):
+                 bank: SceneBank, sim: SimConfig, out_dir, settings: RunSettings = RunSettings(),
+                 clock: PhaseClock | NoClock = NO_CLOCK):
         ids = [j.job_id for j in jobs]
         if len(set(ids)) != len(ids):
             raise ValueError("jobs: job ids must be unique")
@@ -146,13 +156,18 @@ class Evaluator:
         self.shard = slot_sharding(settings.devices, settings.batch)  # slot axis over devices
         bank = bank.placed(self.shard.replicated)  # scene data on every device
         self.queue, self.bank, self.sim, self.settings = queue, bank, sim, settings
+        self.clock = clock  # seconds per phase (acejax.run.phases; bench run)
         self.out = Path(out_dir)
         self.out.mkdir(parents=True, exist_ok=True)
-        self.B = settings.batch
+        # B slots compute, the first ``capacity`` take jobs: B is the batch rounded up to its
+        # compile bucket, so a run at a new batch size reuses the bucket's programs.
+        self.capacity = settings.batch
+        self.B = batch_bucket(settings.batch, settings.devices)
         self.labels = self.shard.replicate(detector_scene([s.house for s in bank.scenes]))
         self.slots: list[_Slot | None] = [None] * self.B
         self.cursor = 0
         self.global_step = 0
+        self.slot_steps = 0  # occupied slots summed over this process's steps
         self.done_ids: set[str] = set()
         self.state = self.shard.place(self._blank_state([0] * self.B, [0] * self.B))
         # Navigation fields per slot, kept while the slot's target (x, y, radius, scene) stays:
@@ -196,7 +211,7 @@ class Evaluator:
         pose = np.asarray(self.state.pose).copy()
         for b in free:
             self._nav_key[b] = np.nan  # a field is exact only along the walk it was made for
-            job = self._next_job()
+            job = self._next_job() if b < self.capacity else None
             if job is None:
                 self.slots[b] = None
                 continue
@@ -258,6 +273,10 @@ class Evaluator:
         agent cannot form a valid request (RequestError) gets ``fallback`` (called with its
         slot index) instead: logged and counted under ``vlm["request_errors"]``, so one bad
         state never ends the batch."""
+        with self.clock.phase("think"):
+            return self._rounds(gens, fallback)
+
+    def _rounds(self, gens: dict, fallback) -> dict:
         results, asks = {}, {}
 
         def advance(b, send):
@@ -332,26 +351,46 @@ class Evaluator:
 
     def step(self) -> None:
         """One decision step of every running slot."""
+        clock = self.clock
         active = [b for b in range(self.B) if self.slots[b] is not None]
+        self.slot_steps += len(active)
         st = self.state
         t = jnp.asarray([s.t if s else 0 for s in self.slots], jnp.int32)
         cov = st.params.coverage_range_m
-        obs, maps, fr = device.observe(self.bank.geometry, st.maps, st.scene, st.pose, cov,
-                                       self.sim.camera)
-        objects, snapshots, det = device.remember(self.labels, st.objects, st.snapshots, obs,
-                                                  st.scene, st.pose, t, self.sim.camera.views)
-        self._last_det = (np.asarray(det.valid), np.asarray(det.label))
-        need_place = place_type_requests_batch(st.params, st.status, fr.valid, fr.centroid,
-                                               fr.direction, t)
+        with clock.phase("observe"):
+            obs, maps, fr = clock.ready(device.observe(self.bank.geometry, st.maps, st.scene,
+                                                       st.pose, cov, self.sim.camera))
+        with clock.phase("remember"):
+            objects, snapshots, det = clock.ready(device.remember(
+                self.labels, st.objects, st.snapshots, obs, st.scene, st.pose, t,
+                self.sim.camera.views))
+            need_place = clock.ready(place_type_requests_batch(
+                st.params, st.status, fr.valid, fr.centroid, fr.direction, t))
         self.state = st = SlotsState(st.pose, st.scene, maps, st.status, st.history, objects,
                                      snapshots, st.params)
-        views = self._views(obs, fr, need_place, active)
-        for b in active:
-            self.slots[b].account.new_step()
+        with clock.phase("host"):
+            self._last_det = (np.asarray(det.valid), np.asarray(det.label))
+            views = self._views(obs, fr, need_place, active)
+            for b in active:
+                self.slots[b].account.new_step()
         plans: dict[int, StepPlan] = self._run_rounds(
             {b: self.slots[b].agent.think(views[b]) for b in active}, fallback=self._blind_plan)
 
-        # Algorithm 1 lines 10-13 (Eq. 17) for the decisions that closed at this step.
+        with clock.phase("decide"):
+            dec = self._decide(plans, fr, t, active)
+        with clock.phase("host"):
+            moves = self._targets(plans, fr, dec, active)
+        with clock.phase("navigate"):
+            pose, walked_now, remaining = clock.ready(self._navigate(*moves[:3]))
+        with clock.phase("host"):
+            self._after_move(plans, moves, pose, walked_now, remaining, active)
+            self._finish(moves[3], views)
+        self.global_step += 1
+
+    def _decide(self, plans: dict, fr, t, active):
+        """Eq. 17 for the decisions that closed at this step (Algorithm 1 lines 10-13), then
+        Eq. 15-31 and the argmax for the slots that explore anew (lines 14-22)."""
+        st = self.state
         B = self.B
         closing = np.array([b in plans and plans[b].decisive is not None for b in range(B)])
         decisive = np.array([bool(plans[b].decisive) if closing[b] else False for b in range(B)])
@@ -382,11 +421,15 @@ class Evaluator:
         decided = decide_batch(st.params, status, history, inputs, st.pose[:, :2], t,
                                jnp.asarray(ext))
         status, history = device.select(jnp.asarray(explore), decided[:2], (status, history))
-        dec = decided[2]
-        self.state = st = SlotsState(st.pose, st.scene, st.maps, status, history, st.objects,
-                                     st.snapshots, st.params)
+        dec = self.clock.ready(decided[2])
+        self.state = SlotsState(st.pose, st.scene, st.maps, status, history, st.objects,
+                                st.snapshots, st.params)
+        return dec
 
-        # Targets, stops and budgets.
+    def _targets(self, plans: dict, fr, dec, active):
+        """Each active slot's move of this step from its plan or its new frontier decision:
+        (goal f32 [B, 2], radius f32 [B], moving bool [B], stops {slot: StepPlan})."""
+        B = self.B
         chosen = np.asarray(dec.chosen)
         none = np.asarray(dec.none_selectable)
         target_xy = np.asarray(fr.target_xy)
@@ -416,7 +459,12 @@ class Evaluator:
                 slot.decisions.append({**rec, "steps": 1})
             else:
                 stops[b] = StepPlan(stop=True)  # nothing left to explore
-        pose, walked_now, remaining = self._navigate(goal, radius, moving)
+        return goal, radius, moving, stops
+
+    def _after_move(self, plans: dict, moves, pose, walked_now, remaining, active) -> None:
+        """Paths, trajectories, step counts and budget stops after navigate."""
+        _, _, moving, stops = moves
+        st = self.state
         self.state = SlotsState(pose, st.scene, st.maps, st.status, st.history, st.objects,
                                 st.snapshots, st.params)
         pose_np, walked_np, rem_np = np.asarray(pose), np.asarray(walked_now), np.asarray(remaining)
@@ -431,8 +479,6 @@ class Evaluator:
             slot.t += int(plans[b].observed)
             if b not in stops and slot.t >= self._budget(slot):
                 stops[b] = StepPlan(stop=True)
-        self._finish(stops, views)
-        self.global_step += 1
 
     def _blind_plan(self, b: int) -> StepPlan:
         """A step without VLM input (r = h = 0, ℓ unknown): the device still decides by κ,
@@ -637,13 +683,14 @@ class Evaluator:
             else:
                 if resume:  # killed before its first checkpoint: every paid request is replayed
                     self._paid.replay_from(0)
-                self._fill(list(range(self.B)))
+                self._fill(list(range(self.capacity)))
             while any(s is not None for s in self.slots):
                 self.step()
                 if bar is not None:
                     bar.update(self._finished, self.global_step)
                 if self.settings.checkpoint_every and self.global_step % self.settings.checkpoint_every == 0:
-                    ck.save(self.global_step, self.state, self._host_state())
+                    with self.clock.phase("host"):
+                        ck.save(self.global_step, self.state, self._host_state())
         finally:
             if bar is not None:
                 bar.close()

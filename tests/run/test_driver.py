@@ -13,6 +13,7 @@ from acejax.config import CameraConfig, SimConfig
 from acejax.run.commands import build_queue, jobs_for
 from acejax.run.driver import Evaluator, RunSettings
 from acejax.tasks.suites import build_suite
+from demo_records import METHODS, PATH as GOLDEN, SIM as GOLDEN_SIM, demo_records
 
 SIM = SimConfig(camera=CameraConfig(width=64, height=64))
 SETTINGS = dict(batch=3, budget_eqa=3, budget_goal=3, progress=False)
@@ -20,7 +21,7 @@ SETTINGS = dict(batch=3, budget_eqa=3, budget_goal=3, progress=False)
 
 @pytest.fixture(scope="module")
 def demo():
-    return build_suite("demo", SIM)
+    return build_suite("demo", GOLDEN_SIM)
 
 
 def _run(suite, out, methods=("ace", "baseline-2"), episodes=None, **kw):
@@ -37,9 +38,13 @@ def _strip(records, drop=()):
     return {r["job_id"]: {k: v for k, v in r.items() if k not in drop} for r in records}
 
 
-def test_demo_runs_every_task_and_is_deterministic(demo, tmp_path):
-    recs, jobs = _run(demo, tmp_path / "a")
+def test_demo_runs_every_task_and_keeps_its_records(demo, tmp_path):
+    """Every job once, sane metrics, and exactly the records kept in
+    tests/data/demo_records.jsonl (made before the loop's speed-ups: batch 3 runs in a
+    4-slot compile bucket now): a speed-up must change no record."""
+    recs = demo_records(tmp_path, demo)
     by_id = _strip(recs)
+    configs, jobs = jobs_for(demo, list(METHODS))
     assert set(by_id) == {j.job_id for j in jobs}  # every job exactly once
     assert len(recs) == len(jobs)
     tasks = {r["task"] for r in recs}
@@ -47,21 +52,20 @@ def test_demo_runs_every_task_and_is_deterministic(demo, tmp_path):
     for r in recs:
         if r["task"] == "eqa":
             assert 1 <= r["llm_score"] <= 5 and 0.0 <= r["llm_match_spl"] <= r["llm_match"] <= 1.0
-            assert r["steps"] <= 3 and r["prediction"]
+            assert r["steps"] <= 4 and r["prediction"]
         else:
             n = 5 if r["task"] == "goat" else 1
             assert len(r["subtasks"]) == n
             for s in r["subtasks"]:
-                assert s["steps"] <= 3 and 0.0 <= s["spl"] <= float(s["success"])
+                assert s["steps"] <= 4 and 0.0 <= s["spl"] <= float(s["success"])
         assert sum(v for k, v in r["vlm"].items() if k != "fallbacks") > 0
         assert "fallbacks" not in r["vlm"]  # the simulated VLM always answers validly
     ace = [r for r in recs if r["config"] == "ace" and r["decisions"]]
     assert ace, "ACE explored at least once"
     d = ace[0]["decisions"][0]
     assert len(d["r"]) == len(d["h"]) == len(d["kappa"]) == len(d["frontiers"])
-    # determinism: a second run with the same seed gives identical records
-    recs2, _ = _run(demo, tmp_path / "b")
-    assert _strip(recs2) == by_id
+    kept = [json.loads(line) for line in GOLDEN.read_text().splitlines()]
+    assert [json.loads(json.dumps(r, sort_keys=True)) for r in recs] == kept
 
 
 def test_refuses_to_overwrite_a_finished_run(demo, tmp_path):

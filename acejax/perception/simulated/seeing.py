@@ -126,21 +126,29 @@ def _pixel_grids(h: int, w: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 def _facing(instance: np.ndarray, depth: np.ndarray, K: np.ndarray) -> np.ndarray:
     """[h, w] |cos| between each pixel's viewing ray and the surface normal, from the depth
     buffer's back-projected neighbours (NaN where the right or lower neighbour is another
-    instance or no surface)."""
+    instance or no surface). Evaluated at the pixels where it is defined only, with the
+    float64 operations of the whole-image formula in the same order (same values)."""
     h, w = depth.shape
-    ys, xs = np.mgrid[0:h, 0:w].astype(np.float64)
     z = depth.astype(np.float64)
-    P = np.stack([(xs - K[0, 2]) * z / K[0, 0], (ys - K[1, 2]) * z / K[1, 1], z], -1)
-    du = P[:-1, 1:] - P[:-1, :-1]
-    dv = P[1:, :-1] - P[:-1, :-1]
-    n = np.cross(du, dv)
-    ray = P[:-1, :-1]
-    cos = np.abs(np.sum(n * ray, -1)) / np.maximum(
-        np.linalg.norm(n, axis=-1) * np.linalg.norm(ray, axis=-1), 1e-12)
     same = ((instance[:-1, :-1] >= 0) & (instance[:-1, 1:] == instance[:-1, :-1])
             & (instance[1:, :-1] == instance[:-1, :-1]) & (z[:-1, :-1] > 0))
+    ii, jj = np.nonzero(same)
+    fx, fy, cx, cy = K[0, 0], K[1, 1], K[0, 2], K[1, 2]
+
+    def point(i, j):  # back-projected pixel (i, j): camera-frame x, y, z
+        zz = z[i, j]
+        return ((j.astype(np.float64) - cx) * zz / fx, (i.astype(np.float64) - cy) * zz / fy, zz)
+
+    p, right, down = point(ii, jj), point(ii, jj + 1), point(ii + 1, jj)
+    du = [right[k] - p[k] for k in range(3)]
+    dv = [down[k] - p[k] for k in range(3)]
+    n = (du[1] * dv[2] - du[2] * dv[1], du[2] * dv[0] - du[0] * dv[2],
+         du[0] * dv[1] - du[1] * dv[0])
+    dot = n[0] * p[0] + n[1] * p[1] + n[2] * p[2]
+    norms = (np.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2])
+             * np.sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]))
     out = np.full((h, w), np.nan)
-    out[:-1, :-1] = np.where(same, cos, np.nan)
+    out[ii, jj] = np.abs(dot) / np.maximum(norms, 1e-12)
     return out
 
 
