@@ -259,14 +259,14 @@ def parse_key(key: str | RenderKey) -> RenderKey:
 class RenderedView:
     """One rendered key.
 
-    rgb [h, w, 3] uint8, depth [h, w] float32 (z-depth metres, 0 = no hit), instance [h, w]
-    int32 (-1 = none), at the output shape; K [3, 3] float32 the intrinsics of that image,
+    rgb [h, w, 3] uint8 (None when rendered without colour), depth [h, w] float32 (z-depth
+    metres, 0 = no hit), instance [h, w] int32 (-1 = none), at the output shape; K [3, 3] float32 the intrinsics of that image,
     T_c2w [4, 4] float32; source_scale = rendered width / output width (1 unless a coarse
     source was scaled up).
     """
 
     key: str
-    rgb: np.ndarray
+    rgb: np.ndarray | None
     depth: np.ndarray
     instance: np.ndarray
     K: np.ndarray
@@ -334,10 +334,13 @@ class SceneRenderer:
             raise RenderKeyError(f"scene {scene!r}: not held by this renderer "
                                  f"(known: {list(self.scene_ids)[:8]}...)") from None
 
-    def render(self, keys: Iterable[str | RenderKey],
-               size: int | None = PROMPT_SIZE) -> list[RenderedView]:
+    def render(self, keys: Iterable[str | RenderKey], size: int | None = PROMPT_SIZE,
+               rgb: bool = True) -> list[RenderedView]:
         """Views of ``keys`` (in order) at prompt resolution ``size`` (None: native size).
-        Keys not in the cache are rendered together, one device call per render shape."""
+        Keys not in the cache are rendered together, one device call per render shape.
+        rgb False: depth and instance only (``rgb`` None; the box renderer skips shading),
+        for a consumer of those alone such as the simulated VLM; a cached view with colour
+        serves both."""
         parsed = [parse_key(k) for k in keys]
         for k in parsed:
             if k.scene not in self._index:
@@ -346,11 +349,13 @@ class SceneRenderer:
         out: dict[str, RenderedView] = {}
         with self._lock:
             for s in strs:
-                v = self._cache.get((s, size))
-                if v is not None:
-                    self._cache.move_to_end((s, size))
-                    out[s] = v
-                    self.hits += 1
+                for c in ((s, size, True),) + (() if rgb else ((s, size, False),)):
+                    v = self._cache.get(c)
+                    if v is not None:
+                        self._cache.move_to_end(c)
+                        out[s] = v
+                        self.hits += 1
+                        break
         todo: dict[str, RenderKey] = {}
         for s, k in zip(strs, parsed):
             if s not in out:
@@ -362,12 +367,12 @@ class SceneRenderer:
             for c in range(0, len(members), self.max_batch):
                 chunk = members[c:c + self.max_batch]
                 for s, view in zip(chunk, self._render_group([todo[s] for s in chunk], rh, rw,
-                                                             size)):
+                                                             size, rgb)):
                     out[s] = view
         with self._lock:
             for s in todo:
-                self._cache[(s, size)] = out[s]
-                self._cache.move_to_end((s, size))
+                self._cache[(s, size, rgb)] = out[s]
+                self._cache.move_to_end((s, size, rgb))
             while len(self._cache) > self.cache_size:
                 self._cache.popitem(last=False)
         return [out[s] for s in strs]
@@ -381,8 +386,41 @@ class SceneRenderer:
         ``OpenAIBackend``."""
         return self.render([key])[0].rgb
 
-    def _render_group(self, keys: Sequence[RenderKey], rh: int, rw: int,
-                      size: int | None) -> list[RenderedView]:
+    def render_on_device(self, keys: Sequence[str | RenderKey], size: int | None = PROMPT_SIZE,
+                         chunk: int | None = None):
+        """Depth and instance buffers of ``keys`` left on the device, for consumers that
+        reduce them there (the simulated VLM's pixel statistics): yields, per device call,
+        (indices into ``keys`` (n of them), instance i32 [nb, h, w], depth f32 [nb, h, w] at
+        the output shape (a coarse source scaled up by nearest neighbour, as :meth:`render`),
+        K f32 [nb, 3, 3] of the output shape, source scales [n]), the batch padded to nb, a
+        power of two, with copies of its first view. ``chunk``: keys per call (default
+        ``max_batch``), so the host can work on one call's results while the next renders.
+        Not cached."""
+        parsed = [parse_key(k) for k in keys]
+        for k in parsed:
+            if k.scene not in self._index:
+                raise RenderKeyError(f"render key {k.encode()!r}: unknown scene {k.scene!r}")
+        groups: dict[tuple, list[int]] = {}
+        for i, k in enumerate(parsed):
+            groups.setdefault(k.render_shape(size) + k.output_shape(size), []).append(i)
+        step = min(chunk or self.max_batch, self.max_batch)
+        for (rh, rw, oh, ow), members in groups.items():
+            for c in range(0, len(members), step):
+                rows = members[c:c + step]
+                obs = self._render_obs([parsed[i] for i in rows], rh, rw, False)
+                inst, depth = obs.instance[:, 0], obs.depth[:, 0]
+                if (oh, ow) != (rh, rw):
+                    r = jnp.asarray(np.minimum(((np.arange(oh) + 0.5) * rh / oh).astype(np.int64),
+                                               rh - 1))
+                    q = jnp.asarray(np.minimum(((np.arange(ow) + 0.5) * rw / ow).astype(np.int64),
+                                               rw - 1))
+                    inst, depth = inst[:, r][:, :, q], depth[:, r][:, :, q]
+                K = np.stack([parsed[i].K(oh, ow) for i in rows]).astype(np.float32)
+                K = np.concatenate([K, np.repeat(K[:1], inst.shape[0] - len(rows), 0)])
+                yield rows, inst, depth, K, [rw / ow] * len(rows)
+
+    def _render_obs(self, keys: Sequence[RenderKey], rh: int, rw: int, rgb: bool):
+        """One device call: Obs [nb, 1] of ``keys`` padded to a power of two (nb >= n)."""
         n = len(keys)
         nb = max(_bucket(n), _bucket(self.min_batch))
         T = np.zeros((nb, 1, 4, 4), np.float32)
@@ -401,27 +439,35 @@ class SceneRenderer:
         K[n:] = K[0]
         if isinstance(self.scene, BoxScene):
             obs = render_boxes(self.scene, jnp.asarray(idx), jnp.asarray(T), jnp.asarray(K),
-                               width=rw, height=rh)
+                               width=rw, height=rh, rgb=rgb)
         else:
             from acejax.render.mesh import render_mesh
             obs = render_mesh(self.scene, jnp.asarray(idx), jnp.asarray(T), jnp.asarray(K),
                               width=rw, height=rh)
-        rgb = np.asarray(obs.rgb[:n, 0])
-        depth = np.asarray(obs.depth[:n, 0])
-        inst = np.asarray(obs.instance[:n, 0])
         with self._lock:
             self.device_calls += 1
             self.rendered += n
+        return obs
+
+    def _render_group(self, keys: Sequence[RenderKey], rh: int, rw: int,
+                      size: int | None, rgb: bool = True) -> list[RenderedView]:
+        n = len(keys)
+        obs = self._render_obs(keys, rh, rw, rgb)
+        T = np.asarray(obs.T_c2w)
+        colour = np.asarray(obs.rgb[:n, 0]) if rgb else None
+        depth = np.asarray(obs.depth[:n, 0])
+        inst = np.asarray(obs.instance[:n, 0])
         views = []
         for i, k in enumerate(keys):
             oh, ow = k.output_shape(size)
-            r, d, ins = rgb[i], depth[i], inst[i]
+            r, d, ins = (colour[i] if rgb else None), depth[i], inst[i]
             if (oh, ow) != (rh, rw):
-                r = cv2.resize(r, (ow, oh), interpolation=cv2.INTER_LINEAR)
+                if rgb:
+                    r = cv2.resize(r, (ow, oh), interpolation=cv2.INTER_LINEAR)
                 rows = np.minimum(((np.arange(oh) + 0.5) * rh / oh).astype(np.int64), rh - 1)
                 cols = np.minimum(((np.arange(ow) + 0.5) * rw / ow).astype(np.int64), rw - 1)
                 d, ins = d[rows][:, cols], ins[rows][:, cols]  # nearest: ids stay ids
-            views.append(RenderedView(k.encode(), np.ascontiguousarray(r),
+            views.append(RenderedView(k.encode(), np.ascontiguousarray(r) if rgb else None,
                                       np.ascontiguousarray(d, np.float32),
                                       np.ascontiguousarray(ins, np.int32),
                                       k.K(oh, ow).astype(np.float32), T[i, 0].copy(),

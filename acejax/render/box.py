@@ -325,8 +325,17 @@ def _map_views(fn, chunk, *args):
     return jax.tree.map(lambda a: a.reshape((-1,) + a.shape[2:])[:n], out)
 
 
-def _finish(scene, view_scene, T, K, best, best_id, B, V, width, height, chunk):
+def _finish(scene, view_scene, T, K, best, best_id, B, V, width, height, chunk, rgb=True):
     crop = lambda a: a[:, :height, :width]
+    unflat = lambda a: a.reshape((B, V) + a.shape[1:])
+    if not rgb:  # depth and instance only: no face normals, no shading
+        best, best_id = crop(best), crop(best_id)
+        hit = best < _BIG
+        inst = jax.vmap(lambda s, bi: scene.instance[s][bi])(view_scene, jnp.where(hit, best_id, 0))
+        return Obs(rgb=jnp.zeros((B, V, 0, 0, 3), jnp.uint8),
+                   depth=unflat(jnp.where(hit, best, 0.0)),
+                   instance=unflat(jnp.where(hit, inst, -1).astype(jnp.int32)), K=unflat(K),
+                   T_c2w=unflat(T))
 
     def surface(s, pose, k, b, bi):
         return _surface(scene.lo[s], scene.hi[s], scene.rgb[s], scene.instance[s], pose, k, b,
@@ -334,7 +343,6 @@ def _finish(scene, view_scene, T, K, best, best_id, B, V, width, height, chunk):
 
     rgb_o, depth, instance = _map_views(surface, chunk, view_scene, T, K, crop(best),
                                         crop(best_id))
-    unflat = lambda a: a.reshape((B, V) + a.shape[1:])
     return Obs(rgb=unflat(rgb_o), depth=unflat(depth), instance=unflat(instance), K=unflat(K),
                T_c2w=unflat(T))
 
@@ -350,10 +358,11 @@ def default_view_chunk() -> int | None:
 
 
 @partial(jax.jit, static_argnames=("width", "height", "tile", "capacity", "overflow_batch",
-                                   "view_chunk"))
+                                   "view_chunk", "rgb"))
 def render_boxes(scene: BoxScene, scene_idx: jax.Array, T_c2w: jax.Array, K: jax.Array,
                  width: int, height: int, tile: int | None = None, capacity: int = 32,
-                 overflow_batch: int | None = None, view_chunk: int | None = 0) -> Obs:
+                 overflow_batch: int | None = None, view_chunk: int | None = 0,
+                 rgb: bool = True) -> Obs:
     """Render B×V views of box scenes.
 
     scene:     S packed scenes; scene_idx [B] int32, the scene of each slot.
@@ -363,6 +372,9 @@ def render_boxes(scene: BoxScene, scene_idx: jax.Array, T_c2w: jax.Array, K: jax
     :func:`default_tile`), ``capacity`` boxes listed per tile, ``overflow_batch`` tiles redone
     per step of the exact overflow loop, ``view_chunk`` views processed together (0: the
     backend's default, :func:`default_view_chunk`; None: all).
+    rgb: False skips shading (static): ``rgb`` is then empty [B, V, 0, 0, 3], for consumers of
+    depth and instance only (the agent's maps and detector, the simulated VLM); depth and
+    instance are the same either way.
     Returns Obs with rgb [B, V, H, W, 3], depth/instance [B, V, H, W], K, T_c2w.
     """
     check_render_args(scene_idx, T_c2w, K, width, height)
@@ -382,7 +394,7 @@ def render_boxes(scene: BoxScene, scene_idx: jax.Array, T_c2w: jax.Array, K: jax
         overflow_batch = max(4, n_tiles // 256)
     best, best_id = _resolve_overflow(scene, view_scene, T, Kf, best, best_id, unsure, tile,
                                       min(overflow_batch, n_tiles))
-    return _finish(scene, view_scene, T, Kf, best, best_id, B, V, width, height, chunk)
+    return _finish(scene, view_scene, T, Kf, best, best_id, B, V, width, height, chunk, rgb)
 
 
 @partial(jax.jit, static_argnames=("width", "height"))

@@ -40,10 +40,11 @@ from acejax.world.geodesic import distance_field
 def render(scene: BoxScene | MeshScene, scene_idx: jax.Array, T_c2w: jax.Array, K: jax.Array,
            width: int, height: int) -> Obs:
     """The renderer of ``scene``'s type: boxes (pure JAX) or triangle meshes (Warp BVH). The
-    choice is made on the pytree's type, i.e. once per trace."""
+    choice is made on the pytree's type, i.e. once per trace. The agent's maps and detector
+    read depth and instance only, so the box renderer skips shading (``rgb`` is empty)."""
     if isinstance(scene, MeshScene):
         return render_mesh(scene, scene_idx, T_c2w, K, width, height)
-    return render_boxes(scene, scene_idx, T_c2w, K, width, height)
+    return render_boxes(scene, scene_idx, T_c2w, K, width, height, rgb=False)
 
 
 def observe(geometry: BoxScene | MeshScene, maps: MapState, scene_idx: jax.Array,

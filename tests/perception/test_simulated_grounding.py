@@ -9,6 +9,7 @@ look-alike of it (``noise.CONFUSABLE``).
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -17,10 +18,10 @@ import pytest
 from acejax.perception import kinds as K
 from acejax.perception.images import ImageRef
 from acejax.perception.prompting import PromptLibrary
-from acejax.perception.render_keys import RenderKey, SceneRenderer
+from acejax.perception.render_keys import RenderKey, SceneRenderer, parse_key
 from acejax.perception.simulated import SimulatedVLM
 from acejax.perception.simulated import seeing
-from acejax.perception.simulated.noise import could_be_taken_for
+from acejax.perception.simulated.noise import could_be_taken_for, perceived_depth_scale
 from acejax.tasks.eqa import aeqa_category_counts, generate_questions
 from acejax.world.house import generate_house
 from acejax.world.navgrid import navgrid
@@ -121,6 +122,60 @@ KINDS = ("region_screen", "crop_verify", "answer_arbitrate", "object_select", "o
          "bbox_localize")
 
 
+def _random_requests(world, rng, n_requests):
+    """(scene, VLMRequest) of random kinds over the houses' random and object-facing views and
+    their Crop+ windows, about their questions, goals and tasks."""
+    houses, renderer, navs = world
+    pools = {}
+    for scene, house in houses.items():
+        keys = _views(rng, scene, house, navs[scene], 40)
+        keys += [k.crop_plus(int(c)) for k, c in zip(keys[:20], rng.integers(0, 9, 20))]
+        tasks = _tasks(rng, scene, house, navs[scene], keys)
+        pools[scene] = (keys, tasks)
+    for n in range(n_requests):
+        scene = list(houses)[n % len(houses)]
+        keys, tasks = pools[scene]
+        questions = [t for t in tasks if t.is_question]
+        goals = [t for t in tasks if not t.is_question]
+        task = tasks[int(rng.integers(len(tasks)))]
+        question = questions[int(rng.integers(len(questions)))]
+        goal = goals[int(rng.integers(len(goals)))]
+        imgs = [ImageRef(render_key=k.encode()) for k in keys]
+        kind = KINDS[int(rng.integers(len(KINDS)))]
+        yield scene, LIB.build(_request(rng, kind, task, question, goal, imgs))
+
+
+class OneImageAtATime(SimulatedVLM):
+    """The per-request simulated VLM: every image rendered on its own through the host path
+    (``SceneRenderer.render``) and counted in a batch of one (``seeing.visible_instances``)."""
+
+    def _statistics(self, keys):
+        out = []
+        for k in keys:
+            view = self.renderer.render([k], self.prompt_size, rgb=False)[0]
+            _, source = seeing.source_of(k, 1, 1)
+            scale = perceived_depth_scale(self.preset, self.seed, source)
+            out.append(seeing.visible_instances(k, parse_key(k).scene, view.instance,
+                                                view.depth, view.source_scale, scale))
+        return out
+
+
+def test_batched_replies_equal_per_request_replies(world):
+    """A round's requests answered together (all their images rendered and counted in
+    batches on the device, :meth:`SimulatedVLM.see_many`) get byte-identical replies to the
+    same requests answered one at a time, each image alone."""
+    houses, renderer, navs = world
+    batched = SimulatedVLM(renderer, "strong", seed=3, prompt_size=SIZE)
+    alone = OneImageAtATime(renderer, "strong", seed=3, prompt_size=SIZE)
+    requests = list(_random_requests(world, np.random.default_rng(1), N_REQUESTS))
+    for r in range(0, len(requests), 50):  # rounds of 50 requests
+        round_ = [req for _, req in requests[r:r + 50]]
+        batched.see_many([im for req in round_ for im in req.images])
+        for req in round_:
+            assert json.dumps(batched.answer(req)) == json.dumps(alone.answer(req)), req.kind
+    assert batched.stats["images_perceived"] == alone.stats["images_perceived"] > 100
+
+
 def test_reads_only_instances_visible_in_the_request(world, monkeypatch):
     houses, renderer, navs = world
     reads: list[int] = []
@@ -131,27 +186,10 @@ def test_reads_only_instances_visible_in_the_request(world, monkeypatch):
         return original(self, instance_id)
 
     monkeypatch.setattr(seeing.SceneTable, "attributes", spy)
-    rng = np.random.default_rng(0)
-    pools = {}
-    for scene, house in houses.items():
-        keys = _views(rng, scene, house, navs[scene], 40)
-        keys += [k.crop_plus(int(c)) for k, c in zip(keys[:20], rng.integers(0, 9, 20))]
-        tasks = _tasks(rng, scene, house, navs[scene], keys)
-        pools[scene] = (keys, tasks)
     sim = SimulatedVLM(renderer, "weak", seed=7, prompt_size=SIZE)
     claims = checked = 0
     kinds_seen = set()
-    for n in range(N_REQUESTS):
-        scene = list(houses)[n % len(houses)]
-        keys, tasks = pools[scene]
-        questions = [t for t in tasks if t.is_question]
-        goals = [t for t in tasks if not t.is_question]
-        task = tasks[int(rng.integers(len(tasks)))]
-        question = questions[int(rng.integers(len(questions)))]
-        goal = goals[int(rng.integers(len(goals)))]
-        imgs = [ImageRef(render_key=k.encode()) for k in keys]
-        kind = KINDS[int(rng.integers(len(KINDS)))]
-        request = LIB.build(_request(rng, kind, task, question, goal, imgs))
+    for scene, request in _random_requests(world, np.random.default_rng(0), N_REQUESTS):
         kinds_seen.add(request.kind)
         reads.clear()
         value = sim.answer(request)

@@ -97,6 +97,16 @@ def test_tiled_renderer_equals_brute_force(rooms, reference, tile, capacity):
     assert {INSTANCES["table"], INSTANCES["cup"], INSTANCES["bed"], INSTANCES["wall"]} <= seen
 
 
+def test_without_colour_depth_and_instance_are_the_same(rooms, reference):
+    T, _ = reference
+    idx = jnp.zeros(len(POSES), jnp.int32)
+    full = render_boxes(rooms, idx, T, K, W, H, tile=8, capacity=2)
+    bare = render_boxes(rooms, idx, T, K, W, H, tile=8, capacity=2, rgb=False)
+    np.testing.assert_array_equal(bare.depth, full.depth)
+    np.testing.assert_array_equal(bare.instance, full.instance)
+    assert bare.rgb.shape == (len(POSES), 2, 0, 0, 3)
+
+
 def test_obs_shapes_dtypes_and_cameras(reference):
     T, obs = reference
     B, V = T.shape[:2]

@@ -6,7 +6,10 @@ What it reads
 - The images of the request, by render key (:mod:`acejax.perception.render_keys`): rendered
   at prompt resolution (360², ``images.prompt_shape``) *with* their instance-id and depth
   buffers, the ids of exactly the pixels shown. Each image becomes a
-  :class:`~acejax.perception.simulated.seeing.VisibleInstances`; the house's instance table
+  :class:`~acejax.perception.simulated.seeing.VisibleInstances`, counted where it was
+  rendered: all images of a round in one device call per image shape
+  (:mod:`~acejax.perception.simulated.pixels`, integer statistics, so batching changes no
+  reply); the house's instance table
   (:class:`~acejax.perception.simulated.seeing.SceneTable`: category, colour and state, the
   look of an instance) is read only for ids in it. Rooms, supports, identities across images
   and the front door are not read: they are judged from the pixels (room from the recognised
@@ -84,6 +87,8 @@ from collections import OrderedDict
 from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
+import jax
+import jax.numpy as jnp
 import numpy as np
 
 from acejax.perception.backend import Backend, Completion, Repair, VLMRequest
@@ -96,14 +101,16 @@ from acejax.perception.simulated.judge import grade, same_answer
 from acejax.perception.simulated.noise import (SimPreset, could_be_taken_for,
                                                perceived_depth_scale, preset,
                                                recognition_probability, rng_for)
-from acejax.perception.simulated.seeing import (Percept, PlaceReading, SceneTable,
-                                                VisibleInstances, perceive, perceive_place,
-                                                point_jitter, room_of_views,
+from acejax.perception.simulated.pixels import image_statistics
+from acejax.perception.simulated.seeing import (FAR_DEPTH_M, Percept, PlaceReading,
+                                                SceneTable, VisibleInstances, from_statistics,
+                                                perceive, perceive_place, point_jitter,
+                                                room_of_views, source_of, statistics_ids,
                                                 visible_instances)
 from acejax.tasks.eqa import ELECTRIC, USES
 from acejax.world import vocab
 
-SIM_VERSION = 2
+SIM_VERSION = 3
 _IMAGE_TOKENS = 255  # a 360² image at "high" detail: one 512 tile (170) + the overview (85)
 
 
@@ -230,6 +237,9 @@ class SimulatedVLM(Backend):
         cache_size: perceived images kept (LRU of small summaries).
     """
 
+    # Images rendered per device call while the previous ones' statistics are computed.
+    RENDER_CHUNK = 16
+
     def __init__(self, renderer: SceneRenderer, strength: str | SimPreset = "strong",
                  seed: int = 0, *, prompt_size: int = PROMPT_SIZE, cache_size: int = 4096):
         self.renderer = renderer
@@ -242,6 +252,7 @@ class SimulatedVLM(Backend):
         self._tables: dict[str, SceneTable] = {}
         self._digests: dict[str, str] = {}
         self.stats = {"images_perceived": 0, "opaque_images": 0, "requests": 0}
+        self._n_ids: int | None = None  # id slots of the pixel statistics
 
     def __repr__(self) -> str:
         return f"SimulatedVLM(preset={self.preset.name!r}, seed={self.seed})"
@@ -292,15 +303,47 @@ class SimulatedVLM(Backend):
             self._tables[scene] = SceneTable(self.renderer.house(scene))
         return self._tables[scene]
 
+    def _statistics(self, keys: list[str]) -> list[VisibleInstances]:
+        """Pixel statistics of render keys, counted where they were rendered: one device call
+        per image shape and RENDER_CHUNK images (:func:`.pixels.image_statistics`); only the
+        per-instance tables come to the host, while the next chunk renders. In order."""
+        if self._n_ids is None:
+            top = max((int(np.max(self.renderer.house(s).boxes.instance, initial=0))
+                       for s in self.renderer.scene_ids), default=0)
+            self._n_ids = statistics_ids(top)
+        out: list[VisibleInstances | None] = [None] * len(keys)
+        pending = []
+
+        def collect(rows, stats, Ks, scales, shape):
+            stats = jax.device_get(stats)
+            for j, i in enumerate(rows):
+                k = keys[i]
+                _, source_key = source_of(k, *shape)
+                out[i] = from_statistics(k, parse_key(k).scene, shape, Ks[j], source_key,
+                                         {f: v[j] for f, v in stats.items()}, scales[j])
+
+        for rows, inst, depth, K, scales in self.renderer.render_on_device(
+                keys, self.prompt_size, chunk=self.RENDER_CHUNK):
+            far = np.zeros(inst.shape[0], np.float32)
+            for j, i in enumerate(rows):
+                source_key = source_of(keys[i], 1, 1)[1]
+                far[j] = FAR_DEPTH_M / perceived_depth_scale(self.preset, self.seed, source_key)
+            stats = image_statistics(inst, depth, jnp.asarray(K), jnp.asarray(far),
+                                     n_ids=self._n_ids)
+            if pending:  # this chunk is dispatched: bring the last one's tables over meanwhile
+                collect(*pending.pop())
+            pending.append((rows, stats, K, scales, tuple(inst.shape[1:])))
+        while pending:
+            collect(*pending.pop())
+        return out
+
     def see_many(self, images: Sequence[ImageRef]) -> list[Seen]:
-        """Perceive images (rendering every uncached render key in one batch)."""
+        """Perceive images (rendering every uncached render key in batches)."""
         keys = [parse_key(im.render_key).encode() for im in images if im.render_key]
         todo = list(dict.fromkeys(k for k in keys if k not in self._seen))
         if todo:
-            views = self.renderer.render(todo, self.prompt_size)
-            for k, v in zip(todo, views):
-                scene = parse_key(k).scene
-                vis = visible_instances(k, scene, v.instance, v.depth, v.source_scale)
+            for k, vis in zip(todo, self._statistics(todo)):
+                scene = vis.scene
                 pcs = perceive(vis, self._table(scene), self.preset, self.seed)
                 place = perceive_place(vis, pcs, self.preset, self.seed)
                 scale = perceived_depth_scale(self.preset, self.seed, vis.source_key)
@@ -515,7 +558,7 @@ class SimulatedVLM(Backend):
         or one farther than 3.5 m at the perceived depth scale, saturating at 25 %) + 0.45 x
         doorways (the area of recognised doors, open ones fully, closed ones at 0.6,
         saturating at 4 % of the image)."""
-        open_depth = min(1.0, seen.vis.far_fraction(seen.depth_scale) / 0.25)
+        open_depth = min(1.0, seen.vis.far_share / 0.25)
         doors = 0.0
         for pc in seen.percepts:
             if pc.recognized and pc.label == "door":

@@ -20,15 +20,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from functools import lru_cache
 
+import jax
 import numpy as np
 
 from acejax.config import PLACE_TYPES
 from acejax.perception.images import PROMPT_SIZE
-from acejax.perception.regions import GRID, N_CELLS
 from acejax.perception.render_keys import RenderKeyError, parse_key
-from acejax.perception.simulated import priors
+from acejax.perception.simulated import pixels, priors
 from acejax.perception.simulated.noise import (COLOR_NEIGHBOURS, SimPreset, confusable_with,
                                                confusion_probability, detail_factor,
                                                front_door_probability, perceived_depth_scale,
@@ -37,10 +36,6 @@ from acejax.world.types import House
 
 FAR_DEPTH_M = 3.5  # beyond the coverage range (Eq. 21): space not yet inspected up close
 STRUCTURE = ("floor", "wall", "ceiling")
-SUPPORT_DEPTH_STEP_M = 0.25  # an object rests on what lies just below it in the image, no
-#                              farther than this behind it (else it is seen in front of it)
-SUPPORT_MIN_SHARE = 0.5  # ... along at least half of the object's lower outline
-_DEPTH_QUANTILES = np.linspace(0.0, 1.0, 33)
 
 
 @dataclass(frozen=True, eq=False)
@@ -52,11 +47,13 @@ class VisibleInstances:
     ids [n] int32; count [n] int64 pixels; bbox [n, 4] int32 (x0, y0, x1, y1), inclusive;
     cells [n, 9] int32 pixels per grid cell (cells of image-normalised coordinates, as
     ``regions.image_point_cell``); anchor [n, 2] int32 (x, y), the instance's pixel nearest
-    its pixels' centroid; depth [n] float32 mean z-depth (m); facing [n] float32 mean |cos|
-    between the viewing ray and the surface normal over the instance's pixels (1 = seen
-    face-on); rests_on [n] int32 row of the visible instance it visibly rests on (-1: none);
-    no_hit: share of pixels with no surface; depth_quantiles [33] float32 quantiles of the hit
-    pixels' depths (for perceived open space); source_scale: see ``RenderedView``.
+    its pixels' centroid (rounded to a pixel); depth [n] float32 mean z-depth (m, of depths
+    in centimetres); facing [n] float32 mean |cos| between the viewing ray and the surface
+    normal over the instance's pixels (1 = seen face-on; in 1/1024); rests_on [n] int32 row of
+    the visible instance it visibly rests on (-1: none); no_hit: share of pixels with no
+    surface; far_share: share of pixels showing open space, no surface or one farther than
+    ``FAR_DEPTH_M`` at the image's perceived depth scale; source_scale: see ``RenderedView``.
+    Counted on the device by :func:`acejax.perception.simulated.pixels.image_statistics`.
     """
 
     key: str
@@ -73,7 +70,7 @@ class VisibleInstances:
     facing: np.ndarray
     rests_on: np.ndarray
     no_hit: float
-    depth_quantiles: np.ndarray
+    far_share: float
     source_scale: float = 1.0
 
     @property
@@ -99,159 +96,62 @@ class VisibleInstances:
         y = float(np.clip(self.anchor[row, 1] + dy, 0, h - 1))
         return x / max(w - 1, 1), y / max(h - 1, 1)
 
-    def far_fraction(self, depth_scale: float = 1.0) -> float:
-        """Share of pixels showing open space: no surface, or a surface farther than
-        ``FAR_DEPTH_M`` once depths are scaled by ``depth_scale`` (a perceived depth)."""
-        q = self.depth_quantiles
-        if q.size == 0 or self.no_hit >= 1.0:
-            return float(self.no_hit)
-        beyond = 1.0 - float(np.interp(FAR_DEPTH_M / depth_scale, q, _DEPTH_QUANTILES,
-                                       left=0.0, right=1.0))
-        return float(self.no_hit + (1.0 - self.no_hit) * beyond)
+
+def statistics_ids(max_id: int) -> int:
+    """Id slots of the statistics for instance ids up to ``max_id``: a power of two (so few
+    programs compile), at least 64."""
+    return max(64, 1 << int(max_id).bit_length())
 
 
-@lru_cache(maxsize=16)
-def _pixel_grids(h: int, w: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Flat x, y and grid cell (of image-normalised coordinates) of every pixel."""
-    ys, xs = np.divmod(np.arange(h * w, dtype=np.int64), w)
-    u = xs / max(w - 1, 1)
-    v = ys / max(h - 1, 1)
-    cell = (np.minimum((v * GRID).astype(np.int64), GRID - 1) * GRID
-            + np.minimum((u * GRID).astype(np.int64), GRID - 1))
-    for a in (xs, ys, cell):
-        a.setflags(write=False)
-    return xs, ys, cell
+def source_of(key: str, h: int, w: int) -> tuple[np.ndarray, str]:
+    """(intrinsics [3, 3] of the image at h x w, source key: the camera without crop) of a
+    render key; an image named by its content digest has no known camera."""
+    try:
+        rk = parse_key(key)
+        return rk.K(h, w), replace(rk, crop=None).encode()
+    except RenderKeyError:
+        return np.array([[w / 2.0, 0, (w - 1) / 2.0], [0, w / 2.0, (h - 1) / 2.0], [0, 0, 1]]), key
 
 
-def _facing(instance: np.ndarray, depth: np.ndarray, K: np.ndarray) -> np.ndarray:
-    """[h, w] |cos| between each pixel's viewing ray and the surface normal, from the depth
-    buffer's back-projected neighbours (NaN where the right or lower neighbour is another
-    instance or no surface). Evaluated at the pixels where it is defined only, with the
-    float64 operations of the whole-image formula in the same order (same values)."""
-    h, w = depth.shape
-    z = depth.astype(np.float64)
-    same = ((instance[:-1, :-1] >= 0) & (instance[:-1, 1:] == instance[:-1, :-1])
-            & (instance[1:, :-1] == instance[:-1, :-1]) & (z[:-1, :-1] > 0))
-    ii, jj = np.nonzero(same)
-    fx, fy, cx, cy = K[0, 0], K[1, 1], K[0, 2], K[1, 2]
-
-    def point(i, j):  # back-projected pixel (i, j): camera-frame x, y, z
-        zz = z[i, j]
-        return ((j.astype(np.float64) - cx) * zz / fx, (i.astype(np.float64) - cy) * zz / fy, zz)
-
-    p, right, down = point(ii, jj), point(ii, jj + 1), point(ii + 1, jj)
-    du = [right[k] - p[k] for k in range(3)]
-    dv = [down[k] - p[k] for k in range(3)]
-    n = (du[1] * dv[2] - du[2] * dv[1], du[2] * dv[0] - du[0] * dv[2],
-         du[0] * dv[1] - du[1] * dv[0])
-    dot = n[0] * p[0] + n[1] * p[1] + n[2] * p[2]
-    norms = (np.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2])
-             * np.sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]))
-    out = np.full((h, w), np.nan)
-    out[ii, jj] = np.abs(dot) / np.maximum(norms, 1e-12)
-    return out
-
-
-def _rests_on(instance: np.ndarray, depth: np.ndarray, ids: np.ndarray) -> np.ndarray:
-    """[n] row of the visible instance each one rests on, from the image alone: along the
-    lower outline of an instance (pixels whose lower neighbour belongs to another), the
-    instance met just below, no more than ``SUPPORT_DEPTH_STEP_M`` farther, on at least
-    ``SUPPORT_MIN_SHARE`` of the outline; -1 otherwise."""
-    n = ids.shape[0]
-    out = np.full(n, -1, np.int32)
-    if n == 0:
-        return out
-    cur, below = instance[:-1, :], instance[1:, :]
-    edge = (cur >= 0) & (below != cur)
-    a = cur[edge].astype(np.int64)
-    if a.size == 0:
-        return out
-    b = below[edge].astype(np.int64)
-    step = depth[1:, :][edge] - depth[:-1, :][edge]
-    rows_a = np.searchsorted(ids, a)
-    outline = np.bincount(rows_a, minlength=n)
-    ok = (b >= 0) & (np.abs(step) <= SUPPORT_DEPTH_STEP_M)
-    if not np.any(ok):
-        return out
-    ra, rb = rows_a[ok], np.searchsorted(ids, b[ok])
-    pair = np.bincount(ra * n + rb, minlength=n * n).reshape(n, n)
-    best = np.argmax(pair, axis=1)
-    share = pair[np.arange(n), best] / np.maximum(outline, 1)
-    keep = (share >= SUPPORT_MIN_SHARE) & (pair[np.arange(n), best] > 0)
-    out[keep] = best[keep]
-    return out
+def from_statistics(key: str, scene: str, shape: tuple[int, int], K: np.ndarray,
+                    source_key: str, stats: dict, source_scale: float = 1.0) -> VisibleInstances:
+    """The VisibleInstances of one image from its row of :func:`.pixels.image_statistics`
+    (host numpy arrays)."""
+    h, w = shape
+    count = np.asarray(stats["count"])
+    ids = np.flatnonzero(count > 0)
+    c = count[ids].astype(np.int64)
+    fn = np.asarray(stats["facing_n"])[ids]
+    fq = np.asarray(stats["facing_q"])[ids]
+    facing = np.where(fn > 0, fq / np.maximum(fn, 1) / pixels.FACING_UNITS, 1.0)
+    depth = np.asarray(stats["depth_cm"])[ids] / np.maximum(c, 1) / pixels.DEPTH_UNITS_PER_M
+    support = np.asarray(stats["rests_on"])[ids]
+    rows = np.where(support >= 0, np.searchsorted(ids, np.maximum(support, 0)), -1)
+    P = float(h * w)
+    return VisibleInstances(key, source_key, scene, (h, w), float(K[0, 0]), ids.astype(np.int32),
+                            c, np.asarray(stats["bbox"])[ids].astype(np.int32),
+                            np.asarray(stats["cells"])[ids].astype(np.int32),
+                            np.asarray(stats["anchor"])[ids].astype(np.int32),
+                            depth.astype(np.float32), facing.astype(np.float32),
+                            rows.astype(np.int32), float(stats["no_hit"]) / P,
+                            float(stats["far"]) / P, float(source_scale))
 
 
 def visible_instances(key: str, scene: str, instance: np.ndarray, depth: np.ndarray,
-                      source_scale: float = 1.0) -> VisibleInstances:
-    """Statistics of an image from its instance [h, w] int32 and depth [h, w] float32 (and
-    its render key, for the focal length and the source view)."""
+                      source_scale: float = 1.0,
+                      depth_scale: float = 1.0) -> VisibleInstances:
+    """Statistics of one image from its instance [h, w] int32 and depth [h, w] float32 (and
+    its render key, for the focal length and the source view); ``depth_scale``: the perceived
+    depth scale open space is judged at. The batch path is :meth:`SimulatedVLM.see_many`;
+    this is the same computation for a batch of one."""
     h, w = instance.shape
-    try:
-        rk = parse_key(key)
-        K = rk.K(h, w)
-        source_key = replace(rk, crop=None).encode()
-    except RenderKeyError:  # an image named by its content digest: no camera known
-        K = np.array([[w / 2.0, 0, (w - 1) / 2.0], [0, w / 2.0, (h - 1) / 2.0], [0, 0, 1]])
-        source_key = key
-    ids_flat = instance.reshape(-1)
-    d_flat = depth.reshape(-1)
-    hit = d_flat > 0.0
-    no_hit = float(np.mean(~hit)) if d_flat.size else 1.0
-    quant = (np.quantile(d_flat[hit], _DEPTH_QUANTILES).astype(np.float32) if np.any(hit)
-             else np.zeros((0,), np.float32))
-    sel = np.flatnonzero(ids_flat >= 0)
-    if sel.size == 0:
-        z = np.zeros((0,), np.int64)
-        return VisibleInstances(key, source_key, scene, (h, w), float(K[0, 0]),
-                                z.astype(np.int32), z, np.zeros((0, 4), np.int32),
-                                np.zeros((0, N_CELLS), np.int32), np.zeros((0, 2), np.int32),
-                                np.zeros((0,), np.float32), np.zeros((0,), np.float32),
-                                np.zeros((0,), np.int32), no_hit, quant, source_scale)
-    # Instance ids are small non-negative ints: per-id reductions by bincount / ufunc.at on
-    # an id-indexed table (no sorting), then keep the ids that occur.
-    iv = ids_flat[sel].astype(np.int64)
-    m = int(iv.max()) + 1
-    gx, gy, gcell = _pixel_grids(h, w)
-    xs, ys, cell = gx[sel], gy[sel], gcell[sel]
-    count_all = np.bincount(iv, minlength=m)
-    ids = np.flatnonzero(count_all)
-    count = count_all[ids]
-    big = np.iinfo(np.int64).max
-    x0 = np.full(m, big, np.int64)
-    y0 = np.full(m, big, np.int64)
-    x1 = np.full(m, -1, np.int64)
-    y1 = np.full(m, -1, np.int64)
-    np.minimum.at(x0, iv, xs)
-    np.minimum.at(y0, iv, ys)
-    np.maximum.at(x1, iv, xs)
-    np.maximum.at(y1, iv, ys)
-    bbox = np.stack([x0[ids], y0[ids], x1[ids], y1[ids]], 1)
-    cells = np.bincount(iv * N_CELLS + cell, minlength=m * N_CELLS).reshape(m, N_CELLS)[ids]
-    safe = np.maximum(count_all, 1)
-    cx = np.bincount(iv, weights=xs, minlength=m) / safe
-    cy = np.bincount(iv, weights=ys, minlength=m) / safe
-    dist = (xs - cx[iv]) ** 2 + (ys - cy[iv]) ** 2
-    dmin = np.full(m, np.inf)
-    np.minimum.at(dmin, iv, dist)
-    near = np.flatnonzero(dist <= dmin[iv])  # per instance: nearest pixel, ties by raster order
-    first = np.full(m, big, np.int64)
-    np.minimum.at(first, iv[near], near)
-    pick = first[ids]
-    anchor = np.stack([xs[pick], ys[pick]], 1)
-    dmean = (np.bincount(iv, weights=d_flat[sel], minlength=m) / safe)[ids]
-    cos = _facing(instance, depth, K).reshape(-1)[sel]
-    valid = np.isfinite(cos)
-    n_cos = np.bincount(iv[valid], minlength=m)[ids]
-    s_cos = np.bincount(iv[valid], weights=cos[valid], minlength=m)[ids]
-    facing = np.where(n_cos > 0, s_cos / np.maximum(n_cos, 1), 1.0)
-    ids32 = ids.astype(np.int32)
-    return VisibleInstances(key, source_key, scene, (h, w), float(K[0, 0]), ids32,
-                            count.astype(np.int64), bbox.astype(np.int32),
-                            cells.astype(np.int32), anchor.astype(np.int32),
-                            dmean.astype(np.float32), facing.astype(np.float32),
-                            _rests_on(instance, depth, ids32), no_hit, quant,
-                            float(source_scale))
+    K, source_key = source_of(key, h, w)
+    far = np.float32(FAR_DEPTH_M / depth_scale)
+    n_ids = statistics_ids(max(int(instance.max(initial=-1)), 0))
+    stats = jax.tree.map(lambda a: np.asarray(a)[0], pixels.image_statistics(
+        instance[None].astype(np.int32), depth[None].astype(np.float32),
+        np.asarray(K, np.float32)[None], np.asarray([far], np.float32), n_ids=n_ids))
+    return from_statistics(key, scene, (h, w), K, source_key, stats, source_scale)
 
 
 @dataclass(frozen=True)
