@@ -131,11 +131,14 @@ class SlotSharding:
 
     def unsharded(self, tree) -> list[str]:
         """Key paths of the leaves of ``tree`` (a slot pytree) that are *not* split on the slot
-        axis over this mesh, e.g. because a step gathered them; [] when all are."""
+        axis over this mesh, e.g. because a step gathered them; [] when all are. Empty leaves
+        (an image batch rendered without colour) hold nothing to split and are not listed."""
         if self.mesh is None:
             return []
         out = []
         for path, x in jax.tree_util.tree_leaves_with_path(tree):
+            if getattr(x, "size", 1) == 0:
+                continue
             sh = getattr(x, "sharding", None)
             if sh is None or not sh.is_equivalent_to(self.slots, x.ndim):
                 out.append(jax.tree_util.keystr(path))

@@ -237,8 +237,9 @@ class SimulatedVLM(Backend):
         cache_size: perceived images kept (LRU of small summaries).
     """
 
-    # Images rendered per device call while the previous ones' statistics are computed.
-    RENDER_CHUNK = 16
+    # Images rendered per device call on a CPU, so one call's tables come over while the next
+    # renders; an accelerator takes the renderer's largest batch.
+    CPU_RENDER_CHUNK = 16
 
     def __init__(self, renderer: SceneRenderer, strength: str | SimPreset = "strong",
                  seed: int = 0, *, prompt_size: int = PROMPT_SIZE, cache_size: int = 4096):
@@ -305,7 +306,7 @@ class SimulatedVLM(Backend):
 
     def _statistics(self, keys: list[str]) -> list[VisibleInstances]:
         """Pixel statistics of render keys, counted where they were rendered: one device call
-        per image shape and RENDER_CHUNK images (:func:`.pixels.image_statistics`); only the
+        per image shape and chunk of images (:func:`.pixels.image_statistics`); only the
         per-instance tables come to the host, while the next chunk renders. In order."""
         if self._n_ids is None:
             top = max((int(np.max(self.renderer.house(s).boxes.instance, initial=0))
@@ -323,7 +324,8 @@ class SimulatedVLM(Backend):
                                          {f: v[j] for f, v in stats.items()}, scales[j])
 
         for rows, inst, depth, K, scales in self.renderer.render_on_device(
-                keys, self.prompt_size, chunk=self.RENDER_CHUNK):
+                keys, self.prompt_size,
+                chunk=self.CPU_RENDER_CHUNK if jax.default_backend() == "cpu" else None):
             far = np.zeros(inst.shape[0], np.float32)
             for j, i in enumerate(rows):
                 source_key = source_of(keys[i], 1, 1)[1]
