@@ -152,17 +152,20 @@ def main(args: argparse.Namespace) -> int:
     sim = SimConfig()
     device = args.device_name or device_label()
     rows = []
+    fresh = args.fresh
     for scene in args.scene:
         for b in args.batch:
             row = {"impl": f"acejax-{jax.default_backend()}", "device": device,
                    **bench_row(scene, b, args, sim)}
             rows.append(row)
             print(_table([row]).splitlines()[-1], file=sys.stderr, flush=True)
+            # written after every row: a long benchmark cut short keeps what it measured
+            merged = merge_rows(args.out, [row], ("impl", "device", "batch", "scene", "method",
+                                                  "task", "budget"), fresh)
+            fresh = False
+            write_json(args.out, {"benchmark": "run", "unit": "slot-steps/s (occupied slots)",
+                                  "phases": "seconds; compile counted apart (acejax.run.phases)",
+                                  "rows": merged})
     print(_table(rows))
-    merged = merge_rows(args.out, rows, ("impl", "device", "batch", "scene", "method", "task",
-                                         "budget"), args.fresh)
-    write_json(args.out, {"benchmark": "run", "unit": "slot-steps/s (occupied slots)",
-                          "phases": "seconds; compile counted apart (acejax.run.phases)",
-                          "rows": merged})
     print(f"wrote {os.path.relpath(args.out)}")
     return 0

@@ -29,7 +29,6 @@ from acejax.mapping.state import MapState
 from acejax.mapping.step import map_step
 from acejax.render.box import render_boxes
 from acejax.render.camera import camera_intrinsics, panorama_yaws
-from acejax.render.mesh import MeshScene, render_mesh
 from acejax.render.renderer import panorama_poses
 from acejax.render.types import BoxScene, Obs
 from acejax.run.navigate import heading, max_moves_for, walk
@@ -37,17 +36,18 @@ from acejax.run.sharding import mesh_of, per_slot, slot_mesh, split_rows
 from acejax.world.geodesic import distance_field
 
 
-def render(scene: BoxScene | MeshScene, scene_idx: jax.Array, T_c2w: jax.Array, K: jax.Array,
+def render(scene, scene_idx: jax.Array, T_c2w: jax.Array, K: jax.Array,
            width: int, height: int) -> Obs:
     """The renderer of ``scene``'s type: boxes (pure JAX) or triangle meshes (Warp BVH). The
     choice is made on the pytree's type, i.e. once per trace. The agent's maps and detector
     read depth and instance only, so the box renderer skips shading (``rgb`` is empty)."""
-    if isinstance(scene, MeshScene):
-        return render_mesh(scene, scene_idx, T_c2w, K, width, height)
-    return render_boxes(scene, scene_idx, T_c2w, K, width, height, rgb=False)
+    if isinstance(scene, BoxScene):
+        return render_boxes(scene, scene_idx, T_c2w, K, width, height, rgb=False)
+    from acejax.render.mesh import render_mesh  # Warp, imported only for mesh scenes
+    return render_mesh(scene, scene_idx, T_c2w, K, width, height)
 
 
-def observe(geometry: BoxScene | MeshScene, maps: MapState, scene_idx: jax.Array,
+def observe(geometry, maps: MapState, scene_idx: jax.Array,
             pose: jax.Array, coverage_range_m: jax.Array,
             cam: CameraConfig) -> tuple[Obs, MapState, Frontiers]:
     """Capture the panorama at each slot's pose and update its map (Algorithm 1 lines 3-5).

@@ -41,7 +41,6 @@ from acejax.world.grid import GridSpec
 from acejax.world.mesh import SceneFileError, SceneMesh
 from acejax.world.mesh_navgrid import FLOOR_TOL_M, NavGridError, floor_heights, mesh_navgrid
 from acejax.world.mesh_raster import triangles, unit_normals
-from acejax.world.mesh_viewpoints import SightMesh, mesh_object_view_points
 from acejax.world.navgrid import NavGrid
 from acejax.world.types import BoxSet, House, Instance
 from acejax.world.viewpoints import ViewPoints
@@ -248,7 +247,7 @@ class MeshLevel:
         self.house = ground_truth_house(self.mesh, source.categories, bounds,
                                         nav.spec.to_world(np.array(nav.start_cell)), floor_z,
                                         geometry_digest(self.mesh))
-        self._sight: SightMesh | None = None
+        self._sight = None  # SightMesh, built on first use (Warp is imported then)
         self._view_points: dict[int, np.ndarray] = {}
         self.camera_height_m = camera_height_m
 
@@ -283,7 +282,8 @@ class MeshLevel:
         return nav, cells
 
     @property
-    def sight(self) -> SightMesh:
+    def sight(self):
+        from acejax.world.mesh_viewpoints import SightMesh
         if self._sight is None:
             self._sight = SightMesh(self.mesh.vertices, self.mesh.faces, self.mesh.face_instance,
                                     self._see_through)
@@ -293,6 +293,7 @@ class MeshLevel:
         """Cells [P, 2] (reachable, within 1 m, in sight) of ``instance_id`` (cached)."""
         i = int(instance_id)
         if i not in self._view_points:
+            from acejax.world.mesh_viewpoints import mesh_object_view_points
             self._view_points[i] = mesh_object_view_points(self.sight, i, self.nav,
                                                            camera_height_m=self.camera_height_m)
         return self._view_points[i]
