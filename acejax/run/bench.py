@@ -38,7 +38,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="episodes of this task")
     parser.add_argument("--jobs", type=int, default=None,
                         help="jobs per row (default: B, at least 4)")
-    parser.add_argument("--houses", type=int, default=4, help="procedural houses of the suite")
+    parser.add_argument("--houses", type=int, default=None,
+                        help="procedural houses of the suite (default: one per 4 jobs, at "
+                             "least 4: a house holds a few questions of each category)")
     parser.add_argument("--budget", type=int, default=50, help="decision steps per (sub)task")
     parser.add_argument("--seed", type=int, default=7, help="procedural suite seed")
     parser.add_argument("--device-name", default=None,
@@ -83,8 +85,9 @@ def bench_row(scene: str, batch: int, args, sim) -> dict:
     from acejax.run.phases import PhaseClock
 
     n_jobs = args.jobs or max(batch, 4)
+    houses = args.houses or max(4, -(-n_jobs // 4))
     t_build = time.perf_counter()
-    suite = _suite(args.task, n_jobs, args.houses, args.seed, sim)
+    suite = _suite(args.task, n_jobs, houses, args.seed, sim)
     with tempfile.TemporaryDirectory(prefix="acejax-bench-run-") as tmp:
         tmp = Path(tmp)
         bank = suite.bank if scene == "procedural" else _mesh_bank(suite, sim, tmp)
@@ -117,7 +120,7 @@ def bench_row(scene: str, batch: int, args, sim) -> dict:
             "phase_s": {k: round(v, 3) for k, v in clock.seconds.items()},
             "vlm_requests": totals.requests, "vlm_sent": totals.sent,
             "suite_build_s": round(build_s, 3),
-            "houses": f"procedural:{args.task}={n_jobs},houses={args.houses},seed={args.seed}"}
+            "houses": f"procedural:{args.task}={n_jobs},houses={houses},seed={args.seed}"}
 
 
 def _table(rows: list[dict]) -> str:
@@ -139,8 +142,8 @@ def main(args: argparse.Namespace) -> int:
     from acejax.run.methods import method
 
     args.out = bench_path(args.out, "run")
-    if min(args.batch) < 1 or args.budget < 1 or args.houses < 1 or (
-            args.jobs is not None and args.jobs < 1):
+    if min(args.batch) < 1 or args.budget < 1 or (args.houses is not None and args.houses < 1) \
+            or (args.jobs is not None and args.jobs < 1):
         raise ConfigError("--batch, --budget, --houses and --jobs must be >= 1")
     method(args.method)  # an unknown name fails before any work
     if "mesh" in args.scene:
