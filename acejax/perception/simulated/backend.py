@@ -308,10 +308,10 @@ class SimulatedVLM(Backend):
         """Pixel statistics of render keys, counted where they were rendered: one device call
         per image shape and chunk of images (:func:`.pixels.image_statistics`); only the
         per-instance tables come to the host, while the next chunk renders. In order."""
-        if self._n_ids is None:
-            top = max((int(np.max(self.renderer.house(s).boxes.instance, initial=0))
-                       for s in self.renderer.scene_ids), default=0)
-            self._n_ids = statistics_ids(top)
+        if self._n_ids is None:  # every instance id the renderer can draw is below n_ids
+            geom = self.renderer.scene
+            drawn = geom.instance if hasattr(geom, "instance") else geom.face_instance
+            self._n_ids = statistics_ids(int(np.max(np.asarray(drawn), initial=0)))
         out: list[VisibleInstances | None] = [None] * len(keys)
         pending = []
 
