@@ -323,13 +323,14 @@ def _backend_table(t: dict) -> Backend:
 
 
 def vlm_row(backend: Backend, model_name: str, records: list[dict], task: str, prices,
-            seed: int = 0) -> dict:
-    """One Table 7 row: metric and SPL with CIs, price, tokens and cost of paid requests."""
+            seed: int = 0, config: str | None = None) -> dict:
+    """One Table 7 row: metric and SPL with CIs, price, tokens and cost of paid requests, of
+    ``records`` (one configuration's, named ``config``: ACE or a control) on ``task``."""
     from acejax.run.accounting import record_sources, record_tokens
     m1, m2 = TASK_METRICS[task]
     recs = [r for r in records if r["task"] == task]
-    row = {"vlm": backend.label, "model": model_name, "priced_as": backend.price_model or model_name,
-           "task": task, "units": 0}
+    row = {"vlm": backend.label, "config": config, "model": model_name,
+           "priced_as": backend.price_model or model_name, "task": task, "units": 0}
     for key, m in (("metric", m1), ("spl", m2)):
         vals = list(unit_values(recs, task, m).values())
         mean, lo, hi = bootstrap_ci(vals, seed=seed)
@@ -350,7 +351,7 @@ def vlm_row(backend: Backend, model_name: str, records: list[dict], task: str, p
 
 
 def vlm_markdown(rows: list[dict]) -> str:
-    head = ["Task", "VLM", "priced as", "Cost ($/M in / out)", "metric ↑ [95% CI]",
+    head = ["Task", "VLM", "Method", "priced as", "Cost ($/M in / out)", "metric ↑ [95% CI]",
             "SPL ↑ [95% CI]", "n", "requests (paid)", "tokens in / out", "cost spent ($)"]
     lines = ["**Table 7**: replacement of VLMs (one run per backend, its own fresh cache).", "",
              "| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
@@ -359,7 +360,7 @@ def vlm_markdown(rows: list[dict]) -> str:
                  else f"${r['price_in_per_m']:.2f} / ${r['price_out_per_m']:.2f}")
         cost = "--" if r["cost_usd"] is None else f"{r['cost_usd']:.4f}"
         lines.append("| " + " | ".join([
-            r["task"], r["vlm"], r["priced_as"], price,
+            r["task"], r["vlm"], r.get("config") or "--", r["priced_as"], price,
             f"{r['metric_name']} {r['metric']:.1f} [{r['metric_ci'][0]:.1f}, {r['metric_ci'][1]:.1f}]",
             f"{r['spl']:.1f} [{r['spl_ci'][0]:.1f}, {r['spl_ci'][1]:.1f}]", str(r["units"]),
             f"{r['requests']} ({r['sent']})", f"{r['tokens_in']} / {r['tokens_out']}", cost]) + " |")
@@ -368,13 +369,13 @@ def vlm_markdown(rows: list[dict]) -> str:
 
 def vlm_csv(rows: list[dict]) -> str:
     buf = io.StringIO()
-    cols = ["task", "vlm", "model", "priced_as", "price_in_per_m", "price_out_per_m",
+    cols = ["task", "vlm", "config", "model", "priced_as", "price_in_per_m", "price_out_per_m",
             "metric_name", "metric", "metric_lo", "metric_hi", "spl", "spl_lo", "spl_hi", "units",
             "requests", "sent", "tokens_in", "tokens_out", "cost_usd"]
     w = csv.writer(buf)
     w.writerow(cols)
     for r in rows:
-        flat = {**r, "metric_lo": r["metric_ci"][0], "metric_hi": r["metric_ci"][1],
+        flat = {"config": None, **r, "metric_lo": r["metric_ci"][0], "metric_hi": r["metric_ci"][1],
                 "spl_lo": r["spl_ci"][0], "spl_hi": r["spl_ci"][1]}
         w.writerow(["" if flat[c] is None else flat[c] for c in cols])
     return buf.getvalue()

@@ -161,9 +161,7 @@ def _vlm_table(s, suite, backends, methods, tasks, out: Path, t0: float) -> int:
         for task in sorted(tasks):
             for m in methods:
                 recs = [r for r in records if r["config"] == m]
-                row = ab.vlm_row(b, model, recs, task, prices)
-                row["config"] = m
-                rows.append(row)
+                rows.append(ab.vlm_row(b, model, recs, task, prices, config=m))
     write_json(out / "table7.json", {"rows": rows})
     from acejax.run.sweep_commands import write_text
     write_text(out / "table7.md", ab.vlm_markdown(rows))

@@ -113,7 +113,7 @@ def test_vlm_set_parsing_and_table7_row_cost():
                  vlm_sources={"k": {"sent": 3, "cache_hits": 1, "deduped": 0}}),
             dict(eqa("ace", "q2", 3), vlm_tokens=[400_000, 30_000],
                  vlm_sources={"k": {"sent": 2, "cache_hits": 0, "deduped": 2}})]
-    row = ab.vlm_row(bs[0], "simulated-strong", recs, "eqa", PriceTable())
+    row = ab.vlm_row(bs[0], "simulated-strong", recs, "eqa", PriceTable(), config="ace")
     assert row["metric"] == 75.0 and row["metric_name"] == "LLM-Match"
     assert (row["tokens_in"], row["tokens_out"], row["requests"], row["sent"]) == (1_000_000, 50_000, 8, 5)
     assert row["price_in_per_m"] == 5.0 and row["cost_usd"] == pytest.approx(5.0 + 0.75)
@@ -121,7 +121,10 @@ def test_vlm_set_parsing_and_table7_row_cost():
     assert unpriced["cost_usd"] is None
     md = ab.vlm_markdown([row, unpriced])
     assert "$5.00 / $15.00" in md and "unpriced" in md and "5.7500" in md
-    assert len(list(csv.DictReader(io.StringIO(ab.vlm_csv([row, unpriced]))))) == 2
+    assert "| eqa | sim:strong | ace | gpt-4o |" in md  # the method of each row is named
+    assert "| eqa | sim:weak | -- |" in md
+    table = list(csv.DictReader(io.StringIO(ab.vlm_csv([row, unpriced]))))
+    assert len(table) == 2 and table[0]["config"] == "ace"
 
 
 def test_vlm_set_tables_from_experiment_files():

@@ -153,8 +153,7 @@ class OneImageAtATime(SimulatedVLM):
         out = []
         for k in keys:
             view = self.renderer.render([k], self.prompt_size, rgb=False)[0]
-            _, source = seeing.source_of(k, 1, 1)
-            scale = perceived_depth_scale(self.preset, self.seed, source)
+            scale = perceived_depth_scale(self.preset, self.seed, seeing.source_key(k))
             out.append(seeing.visible_instances(k, parse_key(k).scene, view.instance,
                                                 view.depth, view.source_scale, scale))
         return out

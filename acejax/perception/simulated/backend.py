@@ -105,7 +105,7 @@ from acejax.perception.simulated.pixels import image_statistics
 from acejax.perception.simulated.seeing import (FAR_DEPTH_M, Percept, PlaceReading,
                                                 SceneTable, VisibleInstances, from_statistics,
                                                 perceive, perceive_place, point_jitter,
-                                                room_of_views, source_of, statistics_ids,
+                                                room_of_views, source_key, statistics_ids,
                                                 visible_instances)
 from acejax.tasks.eqa import ELECTRIC, USES
 from acejax.world import vocab
@@ -319,8 +319,7 @@ class SimulatedVLM(Backend):
             stats = jax.device_get(stats)
             for j, i in enumerate(rows):
                 k = keys[i]
-                _, source_key = source_of(k, *shape)
-                out[i] = from_statistics(k, parse_key(k).scene, shape, Ks[j], source_key,
+                out[i] = from_statistics(k, parse_key(k).scene, shape, Ks[j], source_key(k),
                                          {f: v[j] for f, v in stats.items()}, scales[j])
 
         for rows, inst, depth, K, scales in self.renderer.render_on_device(
@@ -328,8 +327,8 @@ class SimulatedVLM(Backend):
                 chunk=self.CPU_RENDER_CHUNK if jax.default_backend() == "cpu" else None):
             far = np.zeros(inst.shape[0], np.float32)
             for j, i in enumerate(rows):
-                source_key = source_of(keys[i], 1, 1)[1]
-                far[j] = FAR_DEPTH_M / perceived_depth_scale(self.preset, self.seed, source_key)
+                far[j] = FAR_DEPTH_M / perceived_depth_scale(self.preset, self.seed,
+                                                             source_key(keys[i]))
             stats = image_statistics(inst, depth, jnp.asarray(K), jnp.asarray(far),
                                      n_ids=self._n_ids)
             if pending:  # this chunk is dispatched: bring the last one's tables over meanwhile

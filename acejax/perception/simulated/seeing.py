@@ -103,14 +103,23 @@ def statistics_ids(max_id: int) -> int:
     return max(64, 1 << int(max_id).bit_length())
 
 
-def source_of(key: str, h: int, w: int) -> tuple[np.ndarray, str]:
-    """(intrinsics [3, 3] of the image at h x w, source key: the camera without crop) of a
-    render key; an image named by its content digest has no known camera."""
+def source_key(key: str) -> str:
+    """The camera of a render key without its crop (keys the perception noise); an image named
+    by its content digest is its own source."""
     try:
-        rk = parse_key(key)
-        return rk.K(h, w), replace(rk, crop=None).encode()
+        return replace(parse_key(key), crop=None).encode()
     except RenderKeyError:
-        return np.array([[w / 2.0, 0, (w - 1) / 2.0], [0, w / 2.0, (h - 1) / 2.0], [0, 0, 1]]), key
+        return key
+
+
+def source_of(key: str, h: int, w: int) -> tuple[np.ndarray, str]:
+    """(intrinsics [3, 3] of the image at h x w, :func:`source_key`) of a render key; an image
+    named by its content digest has no known camera (a 90° one is assumed)."""
+    try:
+        K = parse_key(key).K(h, w)
+    except RenderKeyError:
+        K = np.array([[w / 2.0, 0, (w - 1) / 2.0], [0, w / 2.0, (h - 1) / 2.0], [0, 0, 1]])
+    return K, source_key(key)
 
 
 def from_statistics(key: str, scene: str, shape: tuple[int, int], K: np.ndarray,
