@@ -68,7 +68,8 @@ The simulated VLM sees no instance identity across images: two percepts are take
 same object when they look alike (same category named, colours not contradicting, apparent
 sizes within a factor 1.5 and, when both are seen resting on something, the same kind of
 support) — so look-alike objects near each other are confused, as a real VLM confuses them.
-An object is "on" another only when the image shows it resting on it (``seeing.rests_on``).
+An object is "on" another only when the image shows it resting on it (``rests_on`` of
+:mod:`.pixels`: along its lower outline, within 0.25 m of depth, on half the outline).
 
 Front door
 ----------

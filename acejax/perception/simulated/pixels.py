@@ -38,7 +38,7 @@ import jax
 import jax.numpy as jnp
 from jax import ops
 
-GRID = 3  # acejax.perception.regions.GRID
+from acejax.perception.regions import GRID
 SUPPORT_DEPTH_STEP_M = 0.25
 DEPTH_UNITS_PER_M = 100  # depths summed in centimetres
 FACING_UNITS = 1024  # |cos| summed in 1/1024
