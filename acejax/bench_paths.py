@@ -4,6 +4,7 @@ inside the project (a benchmark started elsewhere must not litter the current fo
 
 from __future__ import annotations
 
+import argparse
 from pathlib import Path
 
 from acejax.config import ConfigError
@@ -30,3 +31,13 @@ def bench_path(out: str | None, name: str, start: Path | None = None) -> str:
     if out.endswith(".json"):
         return out
     return str(Path(out) / f"bench_{name}.json")
+
+
+def add_output_arguments(parser: argparse.ArgumentParser, name: str) -> None:
+    """--device-name, --out and --fresh, as every ``acejax bench NAME`` takes them."""
+    parser.add_argument("--device-name", default=None,
+                        help="device label for the rows (default: detected)")
+    parser.add_argument("--out", default=None,
+                        help=f"output folder (OUT/bench_{name}.json) or .json path; default: the "
+                             "project's results/ (inside the project only)")
+    parser.add_argument("--fresh", action="store_true", help="discard rows already in --out")

@@ -28,7 +28,7 @@ import numpy as np
 
 from acejax.config import CameraConfig, MapConfig
 from acejax.mapping.state import MapSpec
-from acejax.bench_paths import bench_path
+from acejax.bench_paths import add_output_arguments, bench_path
 from acejax.results import merge_rows, write_json
 
 IMPLS = ("jax", "numpy-reference")
@@ -50,11 +50,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--houses", type=int, default=4, help="distinct houses over the slots")
     parser.add_argument("--ref-slots", type=int, default=2,
                         help="slots the NumPy reference runs per row")
-    parser.add_argument("--device-name", default=None, help="device label (default: detected)")
-    parser.add_argument("--out", default=None,
-                        help="output folder (OUT/bench_mapping.json) or .json path; default: the "
-                             "project's results/ (inside the project only)")
-    parser.add_argument("--fresh", action="store_true", help="discard rows already in --out")
+    add_output_arguments(parser, "mapping")
 
 
 def _device_label() -> str:

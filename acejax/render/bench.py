@@ -21,7 +21,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from acejax.render import camera
-from acejax.bench_paths import bench_path
+from acejax.bench_paths import add_output_arguments, bench_path
 from acejax.results import merge_rows, write_json
 
 IMPLS = ("jax-box", "jax-box-brute", "warp-mesh")
@@ -38,12 +38,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--repeats", type=int, default=5, help="timed calls, at least")
     parser.add_argument("--min-seconds", type=float, default=1.0,
                         help="keep timing calls until this much time has passed")
-    parser.add_argument("--device-name", default=None,
-                        help="device label for the rows (default: detected)")
-    parser.add_argument("--out", default=None,
-                        help="output folder (OUT/bench_render.json) or .json path; default: the "
-                             "project's results/ (inside the project only)")
-    parser.add_argument("--fresh", action="store_true", help="discard rows already in --out")
+    add_output_arguments(parser, "render")
 
 
 def device_label() -> str:

@@ -22,7 +22,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from acejax.bench_paths import bench_path
+from acejax.bench_paths import add_output_arguments, bench_path
 from acejax.config import ConfigError
 from acejax.results import merge_rows, write_json
 
@@ -43,12 +43,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "least 4: a house holds a few questions of each category)")
     parser.add_argument("--budget", type=int, default=50, help="decision steps per (sub)task")
     parser.add_argument("--seed", type=int, default=7, help="procedural suite seed")
-    parser.add_argument("--device-name", default=None,
-                        help="device label for the rows (default: detected)")
-    parser.add_argument("--out", default=None,
-                        help="output folder (OUT/bench_run.json) or .json path; default: the "
-                             "project's results/ (inside the project only)")
-    parser.add_argument("--fresh", action="store_true", help="discard rows already in --out")
+    add_output_arguments(parser, "run")
 
 
 def _suite(task: str, jobs: int, houses: int, seed: int, sim):
