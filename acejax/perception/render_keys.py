@@ -259,14 +259,14 @@ def parse_key(key: str | RenderKey) -> RenderKey:
 class RenderedView:
     """One rendered key.
 
-    rgb [h, w, 3] uint8 (None when rendered without colour), depth [h, w] float32 (z-depth
-    metres, 0 = no hit), instance [h, w] int32 (-1 = none), at the output shape; K [3, 3] float32 the intrinsics of that image,
+    rgb [h, w, 3] uint8, depth [h, w] float32 (z-depth metres, 0 = no hit), instance [h, w]
+    int32 (-1 = none), at the output shape; K [3, 3] float32 the intrinsics of that image,
     T_c2w [4, 4] float32; source_scale = rendered width / output width (1 unless a coarse
     source was scaled up).
     """
 
     key: str
-    rgb: np.ndarray | None
+    rgb: np.ndarray
     depth: np.ndarray
     instance: np.ndarray
     K: np.ndarray
@@ -334,13 +334,10 @@ class SceneRenderer:
             raise RenderKeyError(f"scene {scene!r}: not held by this renderer "
                                  f"(known: {list(self.scene_ids)[:8]}...)") from None
 
-    def render(self, keys: Iterable[str | RenderKey], size: int | None = PROMPT_SIZE,
-               rgb: bool = True) -> list[RenderedView]:
+    def render(self, keys: Iterable[str | RenderKey],
+               size: int | None = PROMPT_SIZE) -> list[RenderedView]:
         """Views of ``keys`` (in order) at prompt resolution ``size`` (None: native size).
-        Keys not in the cache are rendered together, one device call per render shape.
-        rgb False: depth and instance only (``rgb`` None; the box renderer skips shading),
-        for a consumer of those alone such as the simulated VLM; a cached view with colour
-        serves both."""
+        Keys not in the cache are rendered together, one device call per render shape."""
         parsed = [parse_key(k) for k in keys]
         for k in parsed:
             if k.scene not in self._index:
@@ -349,13 +346,11 @@ class SceneRenderer:
         out: dict[str, RenderedView] = {}
         with self._lock:
             for s in strs:
-                for c in ((s, size, True),) + (() if rgb else ((s, size, False),)):
-                    v = self._cache.get(c)
-                    if v is not None:
-                        self._cache.move_to_end(c)
-                        out[s] = v
-                        self.hits += 1
-                        break
+                v = self._cache.get((s, size))
+                if v is not None:
+                    self._cache.move_to_end((s, size))
+                    out[s] = v
+                    self.hits += 1
         todo: dict[str, RenderKey] = {}
         for s, k in zip(strs, parsed):
             if s not in out:
@@ -367,12 +362,12 @@ class SceneRenderer:
             for c in range(0, len(members), self.max_batch):
                 chunk = members[c:c + self.max_batch]
                 for s, view in zip(chunk, self._render_group([todo[s] for s in chunk], rh, rw,
-                                                             size, rgb)):
+                                                             size)):
                     out[s] = view
         with self._lock:
             for s in todo:
-                self._cache[(s, size, rgb)] = out[s]
-                self._cache.move_to_end((s, size, rgb))
+                self._cache[(s, size)] = out[s]
+                self._cache.move_to_end((s, size))
             while len(self._cache) > self.cache_size:
                 self._cache.popitem(last=False)
         return [out[s] for s in strs]
@@ -450,24 +445,23 @@ class SceneRenderer:
         return obs
 
     def _render_group(self, keys: Sequence[RenderKey], rh: int, rw: int,
-                      size: int | None, rgb: bool = True) -> list[RenderedView]:
+                      size: int | None) -> list[RenderedView]:
         n = len(keys)
-        obs = self._render_obs(keys, rh, rw, rgb)
+        obs = self._render_obs(keys, rh, rw, True)
         T = np.asarray(obs.T_c2w)
-        colour = np.asarray(obs.rgb[:n, 0]) if rgb else None
+        rgb = np.asarray(obs.rgb[:n, 0])
         depth = np.asarray(obs.depth[:n, 0])
         inst = np.asarray(obs.instance[:n, 0])
         views = []
         for i, k in enumerate(keys):
             oh, ow = k.output_shape(size)
-            r, d, ins = (colour[i] if rgb else None), depth[i], inst[i]
+            r, d, ins = rgb[i], depth[i], inst[i]
             if (oh, ow) != (rh, rw):
-                if rgb:
-                    r = cv2.resize(r, (ow, oh), interpolation=cv2.INTER_LINEAR)
+                r = cv2.resize(r, (ow, oh), interpolation=cv2.INTER_LINEAR)
                 rows = np.minimum(((np.arange(oh) + 0.5) * rh / oh).astype(np.int64), rh - 1)
                 cols = np.minimum(((np.arange(ow) + 0.5) * rw / ow).astype(np.int64), rw - 1)
                 d, ins = d[rows][:, cols], ins[rows][:, cols]  # nearest: ids stay ids
-            views.append(RenderedView(k.encode(), np.ascontiguousarray(r) if rgb else None,
+            views.append(RenderedView(k.encode(), np.ascontiguousarray(r),
                                       np.ascontiguousarray(d, np.float32),
                                       np.ascontiguousarray(ins, np.int32),
                                       k.K(oh, ow).astype(np.float32), T[i, 0].copy(),

@@ -152,7 +152,7 @@ class OneImageAtATime(SimulatedVLM):
     def _statistics(self, keys):
         out = []
         for k in keys:
-            view = self.renderer.render([k], self.prompt_size, rgb=False)[0]
+            view = self.renderer.render([k], self.prompt_size)[0]
             scale = perceived_depth_scale(self.preset, self.seed, seeing.source_key(k))
             out.append(seeing.visible_instances(k, parse_key(k).scene, view.instance,
                                                 view.depth, view.source_scale, scale))
