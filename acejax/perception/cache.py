@@ -71,6 +71,25 @@ class CacheEntry:
     tokens_out: int = 0
 
 
+def _retry_while_locked(fn, timeout_s: float):
+    """``fn()``, retried with backoff while SQLite says the file is locked.
+
+    Switching a brand-new file to WAL takes an exclusive lock, and SQLite answers a
+    competing opener with SQLITE_BUSY at once, without its busy handler; shards that open
+    one new cache together would otherwise fail at random."""
+    deadline, wait = time.monotonic() + timeout_s, 0.005
+    while True:
+        try:
+            return fn()
+        except sqlite3.OperationalError as e:
+            if "locked" not in str(e) and "busy" not in str(e):
+                raise
+            if time.monotonic() + wait > deadline:
+                raise
+            time.sleep(wait)
+            wait = min(wait * 2, 0.25)
+
+
 class ResponseCache:
     """SQLite-backed reply cache at ``path`` (created with its parent directory).
 
@@ -83,14 +102,7 @@ class ResponseCache:
             self._db = sqlite3.connect(str(self.path), timeout=busy_timeout_s,
                                        isolation_level=None, check_same_thread=False)
             self._db.execute(f"PRAGMA busy_timeout={int(busy_timeout_s * 1000)}")
-            self._db.execute("PRAGMA journal_mode=WAL")
-            # NORMAL in WAL mode: a killed process never corrupts the file or loses a
-            # committed entry; only an OS crash may drop the last commits.
-            self._db.execute("PRAGMA synchronous=NORMAL")
-            self._db.execute(_SCHEMA)
-            # A damaged file is refused now rather than after minutes of work (quick_check
-            # reads every page once; it skips only the index-versus-table comparison).
-            bad = [r[0] for r in self._db.execute("PRAGMA quick_check(3)").fetchall()]
+            bad = _retry_while_locked(self._prepare, busy_timeout_s)
         except (sqlite3.DatabaseError, OSError) as e:
             raise PerceptionConfigError(f"reply cache {self.path}: cannot open ({e}); pass "
                                         "another --cache or delete this one") from None
@@ -99,6 +111,17 @@ class ResponseCache:
             raise PerceptionConfigError(f"reply cache {self.path}: the file is damaged "
                                         f"({'; '.join(bad)}); pass another --cache or delete it")
         self._lock = threading.Lock()
+
+    def _prepare(self) -> list[str]:
+        """WAL mode, the schema and an integrity check; the quick_check's messages."""
+        self._db.execute("PRAGMA journal_mode=WAL")
+        # NORMAL in WAL mode: a killed process never corrupts the file or loses a
+        # committed entry; only an OS crash may drop the last commits.
+        self._db.execute("PRAGMA synchronous=NORMAL")
+        self._db.execute(_SCHEMA)
+        # A damaged file is refused now rather than after minutes of work (quick_check
+        # reads every page once; it skips only the index-versus-table comparison).
+        return [r[0] for r in self._db.execute("PRAGMA quick_check(3)").fetchall()]
 
     def get_many(self, keys: Iterable[str]) -> dict[str, CacheEntry]:
         """Entries present for ``keys`` (missing keys are absent from the result)."""

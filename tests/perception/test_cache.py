@@ -236,6 +236,47 @@ def test_shards_sharing_one_new_cache_file(tmp_path):
         assert c.get("shared-7").value == {"score": 7 / 40}
 
 
+def test_opening_retries_while_another_opener_holds_the_new_file(tmp_path, monkeypatch):
+    """SQLite answers a second process switching a brand-new file to WAL with "database is
+    locked" at once, without its busy handler (seen in CI): the open retries until the
+    first opener is done, and gives up with the one-line error only after the busy timeout."""
+    calls = []
+    real = ResponseCache._prepare
+
+    def locked_twice(self):
+        calls.append(time.monotonic())
+        if len(calls) <= 2:
+            raise sqlite3.OperationalError("database is locked")
+        return real(self)
+
+    monkeypatch.setattr(ResponseCache, "_prepare", locked_twice)
+    with ResponseCache(tmp_path / "c.sqlite") as c:
+        c.put(CacheEntry("k", "task_cue", "m", {"score": 0.5}, "raw"))
+        assert c.get("k").value == {"score": 0.5}
+    assert len(calls) == 3
+
+    def always_locked(self):
+        calls.append(time.monotonic())
+        raise sqlite3.OperationalError("database is locked")
+
+    calls.clear()
+    monkeypatch.setattr(ResponseCache, "_prepare", always_locked)
+    with pytest.raises(PerceptionConfigError, match="cannot open .database is locked"):
+        ResponseCache(tmp_path / "d.sqlite", busy_timeout_s=0.3)
+    assert len(calls) > 3 and calls[-1] - calls[0] <= 0.3  # retried, within the timeout
+
+    def other_error(self):
+        calls.append(time.monotonic())
+        raise sqlite3.OperationalError("disk I/O error")
+
+    calls.clear()
+
+    monkeypatch.setattr(ResponseCache, "_prepare", other_error)
+    with pytest.raises(PerceptionConfigError, match="disk I/O error"):
+        ResponseCache(tmp_path / "e.sqlite", busy_timeout_s=30.0)
+    assert len(calls) == 1  # not a lock: not retried
+
+
 def test_a_damaged_cache_is_refused_when_opened(tmp_path):
     """A damaged page is found by the check at open, before any work, not minutes later."""
     path = tmp_path / "c.sqlite"
