@@ -42,6 +42,7 @@ from dataclasses import dataclass
 from typing import Iterable, Mapping, Sequence
 
 import cv2
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -274,6 +275,11 @@ class RenderedView:
     source_scale: float
 
 
+# One compiled program per (batch bucket, height, tilt): called eagerly, camera_pose dispatched
+# a dozen small ops per render call, compiled anew for every new row count.
+_camera_poses = jax.jit(camera_pose, static_argnums=(2, 3))
+
+
 def _bucket(n: int) -> int:
     """Batch sizes are padded to powers of two so few programs get compiled."""
     return 1 << max(0, (n - 1).bit_length())
@@ -427,9 +433,11 @@ class SceneRenderer:
             K[i, 0] = k.K(rh, rw)
             idx[i] = self._index[k.scene]
         for (z, pitch), rows in by_cam.items():  # camera_pose takes height and tilt as scalars
-            xy = np.array([[keys[i].x, keys[i].y] for i in rows], np.float32)
-            yaw = np.array([keys[i].yaw_rad for i in rows], np.float32)
-            T[rows, 0] = np.asarray(camera_pose(jnp.asarray(xy), jnp.asarray(yaw), z, pitch))
+            xy = np.zeros((nb, 2), np.float32)
+            yaw = np.zeros((nb,), np.float32)
+            xy[:len(rows)] = [[keys[i].x, keys[i].y] for i in rows]
+            yaw[:len(rows)] = [keys[i].yaw_rad for i in rows]
+            T[rows, 0] = np.asarray(_camera_poses(xy, yaw, z, pitch))[:len(rows)]
         T[n:] = T[0]
         K[n:] = K[0]
         if isinstance(self.scene, BoxScene):
