@@ -1,5 +1,7 @@
 """The simulated VLM's perception: size law, Crop+, grounding, determinism, presets."""
 
+from functools import lru_cache
+
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -121,11 +123,16 @@ def test_percepts_come_only_from_the_image(views):
 GOALS = sorted(set(vocab.CATEGORY_NAMES))
 
 
+@lru_cache(maxsize=None)
+def _weak_sim(seed: int) -> SimulatedVLM:
+    return SimulatedVLM(H.renderer(), "weak", seed=seed)
+
+
 @settings(max_examples=150, deadline=None, suppress_health_check=list(HealthCheck))
 @given(view=st.integers(0, 23), goal=st.sampled_from(GOALS), kind=st.sampled_from(
     ["object", "description"]))
 def test_never_answers_about_an_absent_object(views, view, goal, kind):
-    sim = SimulatedVLM(H.renderer(), "weak", seed=view)
+    sim = _weak_sim(view)  # one per view: a view's pixel statistics are counted once
     k = views[view]
     inst = H.renderer().render([k])[0].instance
     shown = {H.house().instances[i].category for i in np.unique(inst[inst >= 0])}
@@ -173,12 +180,17 @@ def test_deterministic_in_seed_and_content(views):
     reqs = [LIB.build(K.TaskCueRequest(K.Task("object", c), img(k)))
             for k in views[:6] for c in ("bed", "sink", "book")]
     reqs += [LIB.build(K.HiddenSpaceRequest(img(k))) for k in views[:6]]
-    a = [SimulatedVLM(H.renderer(), "medium", seed=7).answer(r) for r in reqs]
-    b = [SimulatedVLM(H.renderer(), "medium", seed=7).answer(r) for r in reqs]
-    c = [SimulatedVLM(H.renderer(), "medium", seed=8).answer(r) for r in reqs]
+
+    def answers(seed):
+        sim = SimulatedVLM(H.renderer(), "medium", seed=seed)
+        sim.see_many([img(k) for k in views[:6]])  # the six views counted in one device call
+        return [sim.answer(r) for r in reqs]
+
+    a, b, c = answers(7), answers(7), answers(8)
     assert a == b
     assert a != c
-    # a repeated request to the same backend gets the same reply
+    # a repeated request to the same backend gets the same reply (here each view is counted
+    # when its first request comes)
     sim = SimulatedVLM(H.renderer(), "medium", seed=7)
     assert [sim.answer(r) for r in reqs] == [sim.answer(r) for r in reqs] == a
 
@@ -203,15 +215,17 @@ def test_task_cue_rises_with_target_and_cooccurring_objects():
     sim = SimulatedVLM(H.renderer(), "strong", seed=0)
     house = H.house()
     room_of = {r.id: r.type for r in house.rooms}
+    looks = [(o, H.look_at(o.id)) for o in H.seeable(house.objects)]
+    shown_by = []  # the objects each look's pixels show, rendered once for every goal
+    for _, view in zip(looks, H.renderer().render([k for _, k in looks])):
+        inst = view.instance
+        shown_by.append([x for x in (house.instances[int(i)] for i in np.unique(inst[inst >= 0]))
+                         if x.is_object])
     vals = {"target": [], "context": [], "unrelated": []}
     for goal in ("toilet", "bed", "sofa", "desk", "refrigerator", "dining table"):
         goal_ids = [o.id for o in H.objects_of(goal)]
         groups = {"target": [], "context": [], "unrelated": []}
-        for o in H.seeable(house.objects):
-            k = H.look_at(o.id)
-            inst = H.renderer().render([k])[0].instance
-            shown = [house.instances[int(i)] for i in np.unique(inst[inst >= 0])]
-            objs = [x for x in shown if x.is_object]
+        for (o, k), objs in zip(looks, shown_by):
             if o.id in goal_ids:
                 groups["target"].append(k)
             elif any(x.id in goal_ids for x in objs):
