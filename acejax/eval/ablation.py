@@ -13,7 +13,12 @@
 
 Metrics are percentages with 95% bootstrap CIs over units (EQA questions and OVON episodes; GOAT
 subtasks, as ``acejax.eval.summary``); Δ is the difference of the two rows' means, with a
-paired bootstrap CI over the units both rows evaluated.
+paired bootstrap CI and a two-sided Wilcoxon signed-rank p (scipy, zero differences dropped)
+over the units both rows evaluated.
+
+Runs with several simulator seeds are pooled (:func:`pool_seeds`): a unit is (seed, episode),
+so Δ pairs the two rows within each seed, and every row also carries each seed's own mean.
+:func:`paper_comparison` sets our Δs beside the paper's (:mod:`acejax.eval.paper_values`).
 """
 
 from __future__ import annotations
@@ -24,7 +29,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from acejax.eval.analysis import paired_test
 from acejax.eval.metrics import bootstrap_ci
+from acejax.eval.paper_values import paper_table
 from acejax.eval.summary import LABELS, TASK_METRICS
 
 
@@ -142,17 +149,26 @@ def unit_values(records: list[dict], task: str, metric: str) -> dict:
 
 
 def paired_delta(a: dict, b: dict, n_boot: int = 2000, seed: int = 0):
-    """Mean(a) − mean(b) over all units of each, and a bootstrap CI of the mean paired
-    difference over their common units (None where they share none)."""
+    """Mean(a) − mean(b) over all units of each; over their common units a bootstrap CI of the
+    mean paired difference and the Wilcoxon signed-rank p (None where they share no unit, or
+    where every paired difference is 0). Returns (Δ, CI, p, common units)."""
     if not a or not b:
-        return None, None, 0
+        return None, None, None, 0
     delta = float(np.mean(list(a.values())) - np.mean(list(b.values())))
     common = [k for k in a if k in b]
     if not common:
-        return delta, None, 0
+        return delta, None, None, 0
     d = np.array([a[k] - b[k] for k in common])
     _, lo, hi = bootstrap_ci(d, n_boot=n_boot, seed=seed)
-    return delta, [lo, hi], len(common)
+    p = paired_test([a[k] for k in common], [b[k] for k in common])["p"]
+    return delta, [lo, hi], p, len(common)
+
+
+def pool_seeds(records_by_seed: dict[int, list[dict]]) -> list[dict]:
+    """The records of runs that differ only in the simulator seed, as one run whose units are
+    (seed, episode): episode ids become ``s<seed>/<id>`` and each record keeps ``sim_seed``."""
+    return [{**r, "episode_id": f"s{seed}/{r['episode_id']}", "sim_seed": seed}
+            for seed, recs in records_by_seed.items() for r in recs]
 
 
 def _resolve_ref(row: Row, rows: dict[str, Row], present: set[str]) -> str | None:
@@ -193,14 +209,70 @@ def build_table(records: list[dict], number: int, task: str, seed: int = 0) -> d
             entry["units"] = len(vals)
             entry[m] = round(100 * mean, 2)
             entry[m + "_ci"] = [round(100 * lo, 2), round(100 * hi, 2)]
+            seeds = sorted({r["sim_seed"] for r in by[row.method] if "sim_seed" in r})
+            if seeds:
+                entry[m + "_by_seed"] = {
+                    str(sd): round(100 * float(np.mean(list(unit_values(
+                        [r for r in by[row.method] if r.get("sim_seed") == sd], task,
+                        m).values()))), 2) for sd in seeds}
             if ref is not None:
-                d, ci, n = paired_delta(vals, unit_values(by[ref], task, m), seed=seed)
+                d, ci, p, n = paired_delta(vals, unit_values(by[ref], task, m), seed=seed)
                 entry[m + "_delta"] = None if d is None else round(100 * d, 2)
                 entry[m + "_delta_ci"] = None if ci is None else [round(100 * c, 2) for c in ci]
+                entry[m + "_delta_p"] = None if p is None else float(f"{p:.4g}")
                 entry["matched"] = n
         out.append(entry)
     return {"table": number, "title": table.title, "task": task, "metrics": list(metrics),
             "rows": out}
+
+
+def paper_comparison(t: dict) -> list[dict]:
+    """Our Δ beside the paper's for every row of table ``t`` (from :func:`build_table`) that
+    both report, per metric: whether the signs agree and whether our CI excludes 0. Empty
+    where the paper has no such table (e.g. Table 5 on OVON)."""
+    paper = paper_table(t["table"], t["task"])
+    if paper is None:
+        return []
+    out = []
+    for r in t["rows"]:
+        theirs = paper.rows.get(r["method"])
+        if theirs is None:
+            continue
+        for m in t["metrics"]:
+            value, pd = theirs.get(m, (None, None))
+            ours = r.get(m + "_delta")
+            if pd is None or ours is None:
+                continue
+            ci = r.get(m + "_delta_ci")
+            out.append({"method": r["method"], "label": r["label"], "metric": m,
+                        "ref": r["ref"], "paper": value, "paper_delta": pd, "ours": r[m],
+                        "delta": ours, "delta_ci": ci, "p": r.get(m + "_delta_p"),
+                        "units": r.get("matched", 0),
+                        # a Δ of 0 has no sign: the paper's +0.0 agrees with nothing
+                        "signs_agree": None if pd == 0 else bool(np.sign(ours) == np.sign(pd)),
+                        "ci_excludes_0": bool(ci) and (ci[0] > 0 or ci[1] < 0)})
+    return out
+
+
+_YES_NO = {True: "yes", False: "no", None: "-- (paper Δ 0)"}
+
+
+def comparison_markdown(t: dict, rows: list[dict]) -> str:
+    """The comparison of :func:`paper_comparison` as a Markdown table."""
+    paper = paper_table(t["table"], t["task"])
+    lines = [f"**Table {t['table']} ({t['task']}) against the paper's "
+             f"`{paper.label}` ({paper.benchmark}).** Δ in percentage points; ours with its "
+             "95% paired bootstrap CI and Wilcoxon signed-rank p over the matched units.", "",
+             "| Row | Metric | Paper | Paper Δ | Ours | Our Δ [95% CI] | p | n | Signs agree "
+             "| Our CI excludes 0 |", "|" + " --- |" * 10]
+    for c in rows:
+        p = "--" if c["p"] is None else f"{c['p']:.3g}"
+        lines.append(f"| {c['label']} | {LABELS[c['metric']]} | {c['paper']:.1f} | "
+                     f"{c['paper_delta']:+.1f} | {c['ours']:.1f} | "
+                     f"{_fmt_delta(c['delta'], c['delta_ci'])} | {p} | {c['units']} | "
+                     f"{_YES_NO.get(c['signs_agree'])} | "
+                     f"{'yes' if c['ci_excludes_0'] else 'no'} |")
+    return "\n".join(lines) + "\n"
 
 
 def _fmt_delta(d, ci) -> str:
@@ -210,15 +282,27 @@ def _fmt_delta(d, ci) -> str:
     return s + (f" [{ci[0]:+.1f}, {ci[1]:+.1f}]" if ci else "")
 
 
+def _seeds(t: dict) -> list[str]:
+    """The simulator seeds pooled in table ``t`` (empty for a one-seed run)."""
+    return sorted({sd for r in t["rows"] for m in t["metrics"] for sd in r.get(m + "_by_seed", {})},
+                  key=int)
+
+
 def table_markdown(t: dict) -> str:
     ms = t["metrics"]
+    seeds = _seeds(t)
     head = ["Method", "DP", "AHS", "VFR", "HLP", "n"]
     for m in ms:
-        head += [f"{LABELS[m]} ↑ [95% CI]", "Δ [95% CI]"]
+        head += [f"{LABELS[m]} ↑ [95% CI]", "Δ [95% CI], p"]
+        if seeds:
+            head.append(f"{LABELS[m]} per seed ({', '.join(seeds)})")
     how = ("ACE w. bbox against ACE" if t["table"] == 6 else
            "progressive rows against the previous row, leave-one-out rows against full ACE")
+    pooled = (f" Units of {len(seeds)} simulator seeds pooled (a unit is a seed's episode; Δ "
+              "pairs rows within a seed)." if seeds else "")
     lines = [f"**Table {t['table']}** ({t['task']}): {t['title']}. Δ: {how}, percentage points; "
-             "CIs: 95% bootstrap over units (Δ: paired over shared units).", "",
+             "CIs: 95% bootstrap over units (Δ: paired over shared units); p: two-sided "
+             f"Wilcoxon signed-rank over the shared units.{pooled}", "",
              "| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
     section = None
     for r in t["rows"]:
@@ -229,7 +313,12 @@ def table_markdown(t: dict) -> str:
         for m in ms:
             lo, hi = r[m + "_ci"]
             cells.append(f"{r[m]:.1f} [{lo:.1f}, {hi:.1f}]")
-            cells.append(_fmt_delta(r.get(m + "_delta"), r.get(m + "_delta_ci")))
+            delta = _fmt_delta(r.get(m + "_delta"), r.get(m + "_delta_ci"))
+            p = r.get(m + "_delta_p")
+            cells.append(delta if p is None else f"{delta}, p={p:.2g}")
+            if seeds:
+                by = r.get(m + "_by_seed", {})
+                cells.append(" / ".join(f"{by[sd]:.1f}" if sd in by else "--" for sd in seeds))
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
@@ -238,16 +327,21 @@ def table_csv(t: dict) -> str:
     buf = io.StringIO()
     w = csv.writer(buf)
     ms = t["metrics"]
+    seeds = _seeds(t)
     w.writerow(["table", "task", "method", "label", "section", "DP", "AHS", "VFR", "HLP", "units",
                 "ref"] + [c for m in ms for c in (m, m + "_lo", m + "_hi", m + "_delta",
-                                                  m + "_delta_lo", m + "_delta_hi")])
+                                                  m + "_delta_lo", m + "_delta_hi",
+                                                  m + "_delta_p",
+                                                  *(f"{m}_seed{sd}" for sd in seeds))])
+    blank = lambda v: "" if v is None else v
     for r in t["rows"]:
         line = [t["table"], t["task"], r["method"], r["label"], r["section"],
                 *r["marks"].values(), r["units"], r["ref"] or ""]
         for m in ms:
             dci = r.get(m + "_delta_ci") or ["", ""]
-            d = r.get(m + "_delta")
-            line += [r[m], *r[m + "_ci"], "" if d is None else d, *dci]
+            by = r.get(m + "_by_seed", {})
+            line += [r[m], *r[m + "_ci"], blank(r.get(m + "_delta")), *dci,
+                     blank(r.get(m + "_delta_p")), *(blank(by.get(sd)) for sd in seeds)]
         w.writerow(line)
     return buf.getvalue()
 

@@ -16,7 +16,7 @@ from acejax.run.experiment import (RUN_DEFAULTS, ExperimentError, add_run_argume
                                    manifest_of, resolve, run_settings, sim_config)
 
 ABLATE_DEFAULTS = {**RUN_DEFAULTS, "table": "auto", "rows": None, "vlm_set": None,
-                   "methods": "ace"}
+                   "methods": "ace", "vlm_seeds": None}
 
 
 def add_arguments(p) -> None:
@@ -30,6 +30,10 @@ def add_arguments(p) -> None:
                         "openai:MODEL[@price-model], one run each")
     p.add_argument("--methods", default=None,
                    help="configurations of each --vlm-set run (default ace)")
+    p.add_argument("--vlm-seeds", default=None,
+                   help="comma-separated simulator seeds: one run per seed (OUT/seed-<s>/), "
+                        "tables pooled over them with each seed's figure beside (replaces "
+                        "--vlm-seed)")
 
 
 def _split(v) -> list[str] | None:
@@ -37,6 +41,20 @@ def _split(v) -> list[str] | None:
         return None
     items = v if isinstance(v, list) else str(v).split(",")
     return [s.strip() for s in items if str(s).strip()]
+
+
+def _seed_list(v) -> list[int] | None:
+    """--vlm-seeds as distinct integers (None when not given)."""
+    items = _split(v)
+    if items is None:
+        return None
+    try:
+        seeds = [int(x) for x in items]
+    except ValueError:
+        raise ExperimentError(f"--vlm-seeds {v!r}: comma-separated integers") from None
+    if not seeds or len(set(seeds)) != len(seeds):
+        raise ExperimentError(f"--vlm-seeds {v!r}: give distinct seeds")
+    return seeds
 
 
 def _write(path: Path, text: str) -> None:
@@ -84,6 +102,11 @@ def main(args) -> int:
         if not is_suite_name(s["suite"]):
             raise ExperimentError(f"unknown suite {s['suite']!r}; known: {', '.join(SUITES)}")
         backends = ab.parse_vlm_set(s["vlm_set"]) if s["vlm_set"] else None
+        seeds = _seed_list(s["vlm_seeds"])
+        if seeds is not None and backends is not None:
+            raise ExperimentError("--vlm-seeds goes with the ablation tables, not --vlm-set")
+        if seeds is not None and not str(s["vlm"]).startswith("sim"):
+            raise ExperimentError("--vlm-seeds: seeds are the simulated VLM's (--vlm sim)")
         vlm_methods = _split(s["methods"]) or ["ace"]
         for m in vlm_methods:
             method(m)
@@ -118,7 +141,15 @@ def main(args) -> int:
         raise SystemExit(f"acejax ablate: {e}")
     sys.stderr.write(f"acejax ablate: Table(s) {', '.join(map(str, numbers))}: "
                      f"{len(methods)} configurations in one run\n")
-    records = _run(s, suite, methods, out, s["vlm"], s["model"])
+    if seeds is None:
+        records = _run(s, suite, methods, out, s["vlm"], s["model"])
+    else:
+        by_seed = {}
+        for sd in seeds:
+            sys.stderr.write(f"acejax ablate: simulator seed {sd} ({out / f'seed-{sd}'})\n")
+            by_seed[sd] = _run({**s, "vlm_seed": sd}, suite, methods, out / f"seed-{sd}",
+                               s["vlm"], s["model"])
+        records = ab.pool_seeds(by_seed)
     rate = float(s["vlm_max_fallback_rate"])
     summary_rows = write_summary(out, records, rate)
     built = []
@@ -133,7 +164,16 @@ def main(args) -> int:
             _write(stem.with_suffix(".csv"), ab.table_csv(t))
             _plot_table(t, stem.with_suffix(".png"))
             sys.stdout.write(ab.table_markdown(t) + "\n")
-    write_json(out / "tables.json", {"tables": built})
+            versus = ab.paper_comparison(t)
+            if versus:
+                t["paper_comparison"] = versus
+                text = ab.comparison_markdown(t, versus)
+                _write(out / f"table{n}_{task}_paper.md", text)
+                sys.stdout.write(text + "\n")
+    from acejax.render.bench import device_label
+    write_json(out / "tables.json", {"tables": built, "seeds": seeds or [s["vlm_seed"]],
+                                     "suite": s["suite"], "wall_s": round(time.time() - t0, 1),
+                                     "device": device_label()})
     sys.stdout.write(f"{len(records)} episodes in {time.time() - t0:.0f} s; results in {out}\n")
     return report_validity("acejax ablate", out, summary_rows, rate)
 

@@ -86,6 +86,65 @@ def test_markdown_and_csv():
     assert len(rows) == 13 and rows[8]["method"] == "no-dp" and float(rows[8]["llm_match_delta"]) == -50
 
 
+def test_delta_p_is_scipys_wilcoxon_over_the_shared_units():
+    from scipy import stats
+    a = [eqa("ace", f"q{i}", s) for i, s in enumerate([5, 5, 4, 5, 3, 5, 4, 5])]
+    b = [eqa("no-hlp", f"q{i}", s) for i, s in enumerate([3, 5, 2, 4, 3, 1, 4, 2])]
+    row = {r["method"]: r for r in ab.build_table(a + b, 4, "eqa")["rows"]}["no-hlp"]
+    ma = [(x["llm_match"]) for x in b]
+    mb = [(x["llm_match"]) for x in a]
+    want = stats.wilcoxon(ma, mb, zero_method="wilcox").pvalue
+    assert row["llm_match_delta_p"] == pytest.approx(want, rel=1e-3)
+    assert row["llm_match_delta"] == pytest.approx(100 * (sum(ma) - sum(mb)) / 8, abs=0.01)
+    # every paired difference 0: no test
+    same = ab.build_table(a + [dict(r, config="no-hlp") for r in a], 4, "eqa")["rows"]
+    assert same[1]["llm_match_delta"] == 0.0 and same[1]["llm_match_delta_p"] is None
+
+
+def test_seeds_pool_into_units_paired_within_each_seed():
+    # seed 0: ace beats no-hlp on q0 only; seed 1: on both questions
+    by_seed = {0: [eqa("ace", "q0", 5), eqa("ace", "q1", 1), eqa("no-hlp", "q0", 1),
+                   eqa("no-hlp", "q1", 1)],
+               1: [eqa("ace", "q0", 5), eqa("ace", "q1", 5), eqa("no-hlp", "q0", 1),
+                   eqa("no-hlp", "q1", 1)]}
+    pooled = ab.pool_seeds(by_seed)
+    assert {r["episode_id"] for r in pooled} == {"s0/q0", "s0/q1", "s1/q0", "s1/q1"}
+    t = ab.build_table(pooled, 4, "eqa")
+    rows = {r["method"]: r for r in t["rows"]}
+    assert rows["ace"]["units"] == 4 and rows["ace"]["llm_match"] == 75.0
+    assert rows["ace"]["llm_match_by_seed"] == {"0": 50.0, "1": 100.0}
+    assert rows["no-hlp"]["llm_match_delta"] == -75.0 and rows["no-hlp"]["matched"] == 4
+    md = ab.table_markdown(t)
+    assert "LLM-Match per seed (0, 1)" in md and "| 50.0 / 100.0 |" in md
+    assert "2 simulator seeds pooled" in md
+    row = next(r for r in csv.DictReader(io.StringIO(ab.table_csv(t))) if r["method"] == "ace")
+    assert row["llm_match_seed0"] == "50.0" and row["llm_match_seed1"] == "100.0"
+
+
+def test_paper_comparison_sets_our_deltas_beside_the_papers():
+    t = ab.build_table(_records(), 4, "eqa")
+    cmp = {(c["method"], c["metric"]): c for c in ab.paper_comparison(t)}
+    # the paper's Table 4: w/o DP 55.2 (Δ -6.4), Baseline-2 51.4 (Δ +0.0), DP+AHS SPL Δ -0.7
+    nodp = cmp[("no-dp", "llm_match")]
+    assert nodp["paper"] == 55.2 and nodp["paper_delta"] == -6.4 and nodp["delta"] == -50.0
+    assert nodp["signs_agree"] is True and nodp["ci_excludes_0"] is False  # CI [-100, 0]
+    assert cmp[("baseline-2", "llm_match")]["signs_agree"] is None  # the paper's +0.0
+    assert cmp[("dp", "llm_match")]["signs_agree"] is True  # +25 here, +3.4 there
+    assert cmp[("dp+ahs", "llm_match_spl")]["signs_agree"] is False  # 0.0 here, -0.7 there
+    assert ("baseline-1", "llm_match") not in cmp and ("blind", "llm_match") not in cmp
+    assert len(cmp) == 2 * 10  # every row with a Δ in both tables, both metrics
+    md = ab.comparison_markdown(t, ab.paper_comparison(t))
+    assert "tab:ablation_aeqa_components" in md
+    assert "| w/o DP | LLM-Match | 55.2 | -6.4 | 50.0 | -50.0 [-100.0, +0.0] |" in md
+    # the paper's goal-oriented ablations are GOAT-Bench's: none for OVON
+    ovon = [{"config": m, "task": "ovon", "episode_id": "e0", "sr": 1.0, "spl": 0.5}
+            for m in ("ace", "no-ahs")]
+    assert ab.paper_comparison(ab.build_table(ovon, 5, "ovon")) == []
+    goat_t = ab.build_table([goat("ace", "e", [1, 1]), goat("ace-bbox", "e", [1, 0])], 6, "goat")
+    (sr, spl) = ab.paper_comparison(goat_t)
+    assert sr["paper_delta"] == -2.1 and sr["delta"] == -50.0 and sr["signs_agree"]
+
+
 def test_tables_for_and_methods_for():
     assert ab.tables_for("auto", {"eqa", "goat"}) == [4, 5]
     assert ab.tables_for("all", {"ovon"}) == [5, 6]

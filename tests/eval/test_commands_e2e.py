@@ -125,6 +125,29 @@ def test_ablation_table_4(runs):
     assert (out / "table4_eqa.png").read_bytes()[:4] == b"\x89PNG"
 
 
+def test_ablation_pools_simulator_seeds_and_compares_with_the_paper(runs, tmp_path):
+    runs  # after the module's runs: the program is compiled
+    out = tmp_path / "seeds"
+    argv = COMMON + ["--table", "4", "--rows", "ace,no-hlp", "--episodes", "2", "--budget", "2",
+                     "--vlm-seeds", "3,4", "--out", str(out)]
+    assert ablation_commands.main(_args(ablation_commands, argv)) == 0
+    per_seed = {sd: read_records(out / f"seed-{sd}" / "episodes.jsonl") for sd in (3, 4)}
+    assert all(len(r) == 4 for r in per_seed.values())  # 2 questions x 2 rows per seed
+    assert json.loads((out / "seed-4" / "run.json").read_text())["vlm_seed"] == 4
+    doc = json.loads((out / "tables.json").read_text())
+    assert doc["seeds"] == [3, 4] and doc["wall_s"] > 0 and doc["device"]
+    t = doc["tables"][0]
+    rows = {r["method"]: r for r in t["rows"]}
+    assert rows["ace"]["units"] == 4 and rows["no-hlp"]["matched"] == 4
+    for sd in (3, 4):  # each seed's own figure is its records' mean
+        want = 100 * sum(r["llm_match"] for r in per_seed[sd] if r["config"] == "ace") / 2
+        assert rows["ace"]["llm_match_by_seed"][str(sd)] == pytest.approx(want, abs=0.01)
+    (c_lm, c_spl) = t["paper_comparison"]
+    assert c_lm["method"] == "no-hlp" and c_lm["paper_delta"] == -2.3
+    assert c_lm["delta"] == rows["no-hlp"]["llm_match_delta"]
+    assert "w/o HLP" in (out / "table4_eqa_paper.md").read_text()
+
+
 def test_vlm_replacement_table(runs):
     root, _ = runs
     rows = json.loads((root / "vlm" / "table7.json").read_text())["rows"]

@@ -1,0 +1,80 @@
+"""The paper's reported figures, for comparing our tables with its Δs (issue 17).
+
+Transcribed from ``shared/paper/ace-paper.tex`` (GPT-4o as the VLM throughout):
+
+- Table 4 (``tab:ablation_aeqa_components``): A-EQA 41-subset, LLM-Match and LLM-Match SPL.
+- Table 5 (``tab:ablation_goat_components``): GOAT-Bench 278-subset, SR and SPL (DP = EVPLV).
+- Table 6 (``tab:evp_bbox_comparison``): GOAT-Bench 278-subset, ACE w. bbox against ACE.
+
+Each row keeps the value and the Δ the paper prints (a printed Δ can differ by 0.1 from the
+difference of two printed values through rounding); Δ follows the paper's rule, which
+:mod:`acejax.eval.ablation` shares: progressive rows against the adjacent previous row,
+leave-one-out rows against full ACE, ACE w. bbox against ACE. Keys are
+``acejax.run.methods`` configuration names; metrics are ``acejax.eval.summary`` names, in
+percent.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class PaperTable:
+    """One of the paper's tables: its label in the source, benchmark, our task and metrics,
+    and per configuration {metric: (value, Δ or None)}."""
+
+    label: str
+    benchmark: str
+    task: str
+    metrics: tuple[str, str]
+    rows: dict[str, dict[str, tuple[float, float | None]]]
+
+
+def _rows(metrics, table) -> dict:
+    return {name: {m: v for m, v in zip(metrics, cells)} for name, cells in table.items()}
+
+
+_EQA = ("llm_match", "llm_match_spl")
+_NAV = ("sr", "spl")
+
+ABLATIONS: dict[int, PaperTable] = {
+    4: PaperTable("tab:ablation_aeqa_components", "A-EQA 41-subset", "eqa", _EQA, _rows(_EQA, {
+        "baseline-1": ((51.4, None), (35.1, None)),
+        "baseline-2": ((51.4, +0.0), (37.2, +2.1)),
+        "dp-no-verify": ((53.1, +1.7), (39.9, +2.7)),
+        "dp": ((56.5, +3.4), (41.8, +1.9)),
+        "dp+ahs": ((57.6, +1.1), (41.1, -0.7)),
+        "dp+ahs+vfr": ((59.3, +1.7), (44.8, +3.7)),
+        "ace": ((61.6, +2.3), (47.2, +2.4)),
+        "no-dp": ((55.2, -6.4), (42.0, -5.2)),
+        "no-ahs": ((59.9, -1.7), (46.1, -1.1)),
+        "no-vfr": ((60.6, -1.0), (43.3, -3.9)),
+        "no-hlp": ((59.3, -2.3), (44.8, -2.4)),
+    })),
+    5: PaperTable("tab:ablation_goat_components", "GOAT-Bench 278-subset", "goat", _NAV,
+                  _rows(_NAV, {
+                      "baseline-1": ((68.8, None), (41.7, None)),
+                      "baseline-2": ((69.3, +0.5), (43.2, +1.5)),
+                      "dp-no-verify": ((70.5, +1.2), (44.1, +0.9)),
+                      "dp": ((72.9, +2.4), (45.4, +1.3)),
+                      "dp+ahs": ((75.7, +2.8), (47.6, +2.2)),
+                      "dp+ahs+vfr": ((76.0, +0.3), (49.9, +2.3)),
+                      "ace": ((76.3, +0.3), (50.5, +0.6)),
+                      "no-dp": ((73.0, -3.3), (47.1, -3.4)),
+                      "no-ahs": ((73.6, -2.7), (47.9, -2.6)),
+                      "no-vfr": ((76.1, -0.2), (48.4, -2.1)),
+                      "no-hlp": ((76.0, -0.3), (49.9, -0.6)),
+                  })),
+    6: PaperTable("tab:evp_bbox_comparison", "GOAT-Bench 278-subset", "goat", _NAV,
+                  _rows(_NAV, {
+                      "ace-bbox": ((74.2, -2.1), (47.7, -2.8)),  # Δ not printed: 74.2-76.3
+                      "ace": ((76.3, None), (50.5, None)),
+                  })),
+}
+
+def paper_table(number: int, task: str) -> PaperTable | None:
+    """The paper's version of our Table ``number`` on ``task``, if it reports one (its
+    goal-oriented ablations are on GOAT-Bench only)."""
+    t = ABLATIONS.get(number)
+    return t if t is not None and t.task == task else None
