@@ -73,6 +73,7 @@ ABLATIONS: dict[int, PaperTable] = {
                   })),
 }
 
+
 def paper_table(number: int, task: str) -> PaperTable | None:
     """The paper's version of our Table ``number`` on ``task``, if it reports one (its
     goal-oriented ablations are on GOAT-Bench only)."""
