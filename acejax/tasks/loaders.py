@@ -2,6 +2,10 @@
 HM3D-OVON episode JSON(.gz). Habitat's y-up frame is converted on load (acejax.tasks.habitat).
 
 Every malformed file raises :class:`EpisodeFileError` naming the file and the JSON field.
+Goal categories are read in the vocabulary's names
+(:func:`acejax.world.category_names.canonical_category`: "couch" is a sofa), as the scan's own
+annotations are, so an episode and its scene name an instance alike; the raw name still keys
+the file's goal tables.
 """
 
 from __future__ import annotations
@@ -16,6 +20,7 @@ import numpy as np
 
 from acejax.tasks.episodes import EQA_CATEGORIES, GOAL_TYPES, EQAQuestion, Goal, NavEpisode
 from acejax.tasks.habitat import position_from_habitat, yaw_from_habitat_quaternion
+from acejax.world.category_names import canonical_category
 
 
 class EpisodeFileError(ValueError):
@@ -133,6 +138,8 @@ def _goal_objects(path, goals_by_key: dict, scene_key: str, category: str, where
 
 
 def _make_goal(category, goal_type, objs: list[_Fields], description="", image=None) -> Goal:
+    """A Goal named by ``category`` in the vocabulary's names (the file's raw name keys only
+    its goal tables)."""
     positions = np.stack([position_from_habitat(o.vec("position", 3)) for o in objs])
     view_points = np.concatenate([_view_points(o) for o in objs]) if objs else np.zeros((0, 3))
     image_pose = image_hfov = None
@@ -141,7 +148,7 @@ def _make_goal(category, goal_type, objs: list[_Fields], description="", image=N
         yaw = yaw_from_habitat_quaternion(image.vec("rotation", 4), order="xyzw")
         image_pose = (tuple(float(v) for v in pos), yaw)
         image_hfov = image.get("hfov", float, None)
-    return Goal(category=category, goal_type=goal_type,
+    return Goal(category=canonical_category(category), goal_type=goal_type,
                 instance_ids=tuple(o.get("object_id", str) for o in objs),
                 positions=positions.astype(np.float32), view_points=view_points.astype(np.float32),
                 description=description, image_pose=image_pose, image_hfov=image_hfov)

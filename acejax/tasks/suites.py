@@ -17,8 +17,10 @@ from __future__ import annotations
 import dataclasses
 import logging
 import math
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Mapping
 
 import numpy as np
 
@@ -26,9 +28,11 @@ from acejax.config import SimConfig
 from acejax.run.bank import SceneBank, is_procedural
 from acejax.tasks.eqa import generate_suite
 from acejax.tasks.episodes import EQAQuestion, Goal, NavEpisode
+from acejax.tasks.habitat import position_to_habitat
 from acejax.tasks.loaders import (EpisodeFileError, load_aeqa, parse_goat_scene, parse_ovon,
                                   read_json)
 from acejax.tasks.navigation import goat_scene, instance_id_of, ovon_episodes
+from acejax.world.category_names import canonical_category, describe_unknown, unknown_names
 from acejax.world.mesh_navgrid import SNAP_M
 from acejax.world.mesh_scene import (MeshSceneSource, group_levels, start_floor_heights,
                                      to_level_frame)
@@ -98,7 +102,8 @@ class Suite:
     questions: list[EQAQuestion]
     ovon: list[NavEpisode]
     goat: list[NavEpisode]
-    dropped: list[str] = field(default_factory=list)  # episodes a file suite could not use, why
+    dropped: list[str] = field(default_factory=list)  # "FILE: EPISODE: why" a file suite left out
+    notes: list[str] = field(default_factory=list)  # per file: names outside the vocabulary
 
     def __len__(self) -> int:
         return len(self.questions) + len(self.ovon) + len(self.goat)
@@ -288,37 +293,90 @@ def _episode_files(paths) -> list[Path]:
     return out
 
 
-def read_episode_files(paths) -> tuple[list[EQAQuestion], list[NavEpisode], list[NavEpisode]]:
-    """(A-EQA questions, OVON episodes, GOAT episodes) of episode files and folders of them
-    (the schema is told from the content: a list of questions, ``goals_by_category`` or
-    ``goals`` with task lists)."""
-    questions, ovon, goat = [], [], []
+def _read_files(paths) -> list[tuple[str, EQAQuestion | NavEpisode, str]]:
+    """(task, episode or question, the file it came from) of episode files and folders of
+    them, in file order (the schema is told from the content: a list of questions,
+    ``goals_by_category`` or ``goals`` with task lists)."""
+    out = []
     for path in _episode_files(paths):
         data = read_json(path)
         if isinstance(data, list):
-            questions += load_aeqa(path)
+            out += [("eqa", q, str(path)) for q in load_aeqa(path)]
         elif isinstance(data, dict) and "goals_by_category" in data:
-            ovon += parse_ovon(data, path)
+            out += [("ovon", e, str(path)) for e in parse_ovon(data, path)]
         elif isinstance(data, dict) and "goals" in data:
-            goat += parse_goat_scene(data, path)
+            out += [("goat", e, str(path)) for e in parse_goat_scene(data, path)]
         else:
             raise EpisodeFileError(path, "<root>", "neither an A-EQA question list, an "
                                    "HM3D-OVON file (goals_by_category) nor a GOAT-Bench scene "
                                    "file (goals)")
-    return questions, ovon, goat
-
-
-def _goal_categories(episodes: list[NavEpisode]) -> dict[int, str]:
-    """instance id -> the goal category the episode files name it by."""
-    out = {}
-    for ep in episodes:
-        for g in ep.goals:
-            for name in g.instance_ids:
-                try:
-                    out[instance_id_of(name)] = g.category
-                except ValueError:
-                    continue
     return out
+
+
+def read_episode_files(paths) -> tuple[list[EQAQuestion], list[NavEpisode], list[NavEpisode]]:
+    """(A-EQA questions, OVON episodes, GOAT episodes) of episode files and folders of them."""
+    tagged = _read_files(paths)
+    return tuple([e for t, e, _ in tagged if t == kind] for kind in ("eqa", "ovon", "goat"))
+
+
+class NoEpisodeError(SuiteError):
+    """Every episode of the files was left out; ``dropped`` holds one line per episode
+    ("FILE: EPISODE: why") and ``notes`` the per-file diagnostics, for the caller to print."""
+
+    def __init__(self, message: str, dropped, notes=()):
+        super().__init__(message)
+        self.dropped, self.notes = list(dropped), list(notes)
+
+
+def _file_position(xyz) -> list[float]:
+    """A position as the episode file gives it (Habitat's y-up frame), metres, 3 decimals."""
+    return [round(float(v), 3) for v in position_to_habitat(np.asarray(xyz, np.float64))]
+
+
+def _annotation_file(sf: SceneFiles) -> str:
+    return str(sf.semantic_txt or sf.mesh)
+
+
+def _check_goals(ep: NavEpisode, sf: SceneFiles, drawn: set[int], named: Mapping[int, str],
+                 given: dict[int, str]) -> str | None:
+    """Why the goals of ``ep`` cannot be simulated on the scan of ``sf``, or None (then the names it
+    gives instances the scan leaves unnamed are added to ``given``).
+
+    drawn: ids that label faces of its mesh; named: id -> the scan's category (vocabulary
+    names); given: id -> the category earlier episodes gave an instance the scan leaves
+    unnamed."""
+    if not drawn:
+        return (f"scene {ep.scene_id} has no instance labels ({sf.mesh} labels no face), so "
+                "no goal can be found in it; HM3D keeps them in <scene>.semantic.glb with "
+                "<scene>.semantic.txt")
+    mine: dict[int, str] = {}
+    for k, g in enumerate(ep.goals):
+        for name in g.instance_ids:
+            try:
+                iid = instance_id_of(name)
+            except ValueError as e:
+                return f"goal {k}: {e}"
+            if iid not in drawn:
+                return f"goal {k}: object {name!r}: the scene has no instance {iid}"
+            scan = named.get(iid)
+            if scan is not None and scan != g.category:
+                return (f"goal {k}: object {name!r}: instance {iid} is a {scan!r} in "
+                        f"{_annotation_file(sf)}, not a {g.category!r}")
+            other = mine.get(iid, given.get(iid)) if scan is None else None
+            if other is not None and other != g.category:
+                return (f"goal {k}: object {name!r}: instance {iid} is a {other!r} in another "
+                        f"goal of the files, not a {g.category!r}")
+            if scan is None:
+                mine[iid] = g.category
+    given.update(mine)
+    return None
+
+
+def _unknown_note(path: str, what: str, counts: Counter) -> list[str]:
+    if not counts:
+        return []
+    return [f"{path}: {sum(counts.values())} {what} in {len(counts)} names not in the "
+            f"vocabulary, kept as named: {describe_unknown(counts)}"]
 
 
 def _shift_goal(g: Goal, dz: float) -> Goal:
@@ -347,16 +405,37 @@ def suite_from_files(episode_paths, scene_dir=None, scenes=None,
     Each scene named by an episode resolves through ``scenes`` (scene key -> mesh path or
     SceneFiles), then ``scene_dir`` (HM3D's layout, ``acejax.world.scene_files``); keys
     ``house-<seed>`` with no file are procedural houses. Every file is checked to exist before
-    any is loaded. A scan whose episodes start on several floors becomes one scene per level,
-    keyed ``<scene>:L<k>`` (k = 0 the lowest); episodes move into their level's frame
-    (``acejax.world.mesh_scene``). Episodes that start with no floor under them or farther
-    than 0.5 m from any navigable cell are left out, listed in ``Suite.dropped``.
+    any is loaded: a scene without a file, or a file that cannot be read, refuses the run. A
+    scan whose episodes start on several floors becomes one scene per level, keyed
+    ``<scene>:L<k>`` (k = 0 the lowest); episodes move into their level's frame
+    (``acejax.world.mesh_scene``).
+
+    An episode that cannot be simulated is left out, not the run: ``Suite.dropped`` holds one
+    line per such episode, "FILE: EPISODE: why", positions in the file's own frame (Habitat
+    y-up). Reasons: a navigation goal on a scan with no instance labels; a goal object id not
+    of the form <category>_<id>, or naming an instance no face of the scan carries
+    ("toilet_999"), or one the scan calls something else ("toilet_5" where instance 5 is a
+    bed; names compared in the vocabulary's names, :mod:`acejax.world.category_names`; an
+    instance the scan leaves unnamed takes the goal's name, and two goals may not name it
+    differently); no floor under the start; a start farther than 0.5 m from any navigable
+    cell. When nothing is left, :class:`NoEpisodeError` carries the lines.
+    ``Suite.notes`` holds one line per episode or annotation file that uses names outside the
+    vocabulary, with their counts.
     """
-    questions, ovon, goat = read_episode_files(episode_paths)
-    tasks = ([("eqa", q) for q in questions] + [("ovon", e) for e in ovon]
-             + [("goat", e) for e in goat])
+    tagged = _read_files(episode_paths)
+    tasks = [(t, e) for t, e, _ in tagged]
     if not tasks:
         raise SuiteError(f"episode files {list(map(str, episode_paths))}: no episodes")
+    origin = {id(e): path for _, e, path in tagged}  # episode -> its file
+
+    def left_out(t, e, why: str) -> str:
+        return f"{origin[id(e)]}: {_episode_name(t, e)}: {why}"
+
+    notes: list[str] = []
+    for path in dict.fromkeys(p for _, _, p in tagged):
+        counts = unknown_names(g.category for t, e, p in tagged if p == path and t != "eqa"
+                               for g in e.goals)
+        notes += _unknown_note(path, "goals", counts)
     scenes = dict(scenes or {})
     files: dict[str, SceneFiles] = {}
     for key in dict.fromkeys(e.scene_id for _, e in tasks):
@@ -374,42 +453,65 @@ def suite_from_files(episode_paths, scene_dir=None, scenes=None,
                 pass
     dropped: list[str] = []
     sources: dict[str, MeshSceneSource] = {}
-    placed: list[tuple[str, object]] = []
+    placed: list[tuple[str, object, object]] = []  # (task, in its level's frame, as read)
     for key in dict.fromkeys(e.scene_id for _, e in tasks):
         mine = [(t, e) for t, e in tasks if e.scene_id == key]
         if key not in files:
-            placed += mine
+            placed += [(t, e, e) for t, e in mine]
             continue
         mesh = files[key].load()
+        named = {int(i): canonical_category(a["category"]) for i, a in mesh.instances.items()
+                 if (a or {}).get("category")}
+        notes += _unknown_note(_annotation_file(files[key]), "instances",
+                               unknown_names(named.values()))
+        drawn = set(np.unique(mesh.face_instance[mesh.face_instance >= 0]).tolist())
+        cats: dict[int, str] = {}
+        checked = []
+        for t, e in mine:
+            why = None if t == "eqa" else _check_goals(e, files[key], drawn, named, cats)
+            if why is None:
+                checked.append((t, e))
+            else:
+                dropped.append(left_out(t, e, why))
+        mine = checked
+        if not mine:
+            continue
         starts = np.stack([np.asarray(e.start_position, np.float64) for _, e in mine])
         level, heights = group_levels(start_floor_heights(mesh, starts))
-        cats = _goal_categories([e for t, e in mine if t != "eqa"])
         for k, z in enumerate(heights):
             lkey = key if len(heights) == 1 else f"{key}:L{k}"
             members = [m for m, lv in zip(mine, level) if lv == k]
             sources[lkey] = MeshSceneSource(mesh, starts[level == k], float(z), cats)
-            placed += [(t, _into_level(e, lkey, float(z))) for t, e in members]
-        dropped += [f"{_episode_name(t, e)}: no floor under the start "
-                    f"{np.round(e.start_position, 3).tolist()}"
+            placed += [(t, _into_level(e, lkey, float(z)), e) for t, e in members]
+        dropped += [left_out(t, e, f"no floor under the start {_file_position(e.start_position)}"
+                             " (the file's frame)")
                     for (t, e), lv in zip(mine, level) if lv < 0]
+    name = ", ".join(str(p) for p in episode_paths)
     if not placed:
-        raise SuiteError(f"no episode of the files can be simulated, all {len(dropped)} left "
-                         "out: " + "; ".join(dropped))
-    bank = SceneBank(list(dict.fromkeys(e.scene_id for _, e in placed)), sim, meshes=sources)
+        raise _nothing_left(name, dropped, notes)
+    bank = SceneBank(list(dict.fromkeys(p[1].scene_id for p in placed)), sim, meshes=sources)
     kept = []
-    for t, e in placed:
+    for t, e, read in placed:
         sc = bank[e.scene_id]
         near = np.linalg.norm(sc.snap(e.start_position[:2]) - np.asarray(e.start_position[:2]))
         if sc.level is not None and near > SNAP_M:
-            dropped.append(f"{_episode_name(t, e)}: start {near:.2f} m from the navigable area")
+            dropped.append(left_out(t, read, f"start {_file_position(read.start_position)} "
+                                             f"(the file's frame) is {near:.2f} m from the "
+                                             "navigable area"))
             continue
         kept.append((t, e))
     if not kept:
-        raise SuiteError("no episode of the files can be simulated: " + "; ".join(dropped[:5]))
-    name = ", ".join(str(p) for p in episode_paths)
+        bank.close()
+        raise _nothing_left(name, dropped, notes)
     spec = SuiteSpec(f"episodes of {name}", budget_eqa=budget, budget_goal=budget)
     by = {kind: [e for t, e in kept if t == kind] for kind in ("eqa", "ovon", "goat")}
-    return Suite(FILES_SUITE, spec, bank, by["eqa"], by["ovon"], by["goat"], dropped)
+    return Suite(FILES_SUITE, spec, bank, by["eqa"], by["ovon"], by["goat"], dropped, notes)
+
+
+def _nothing_left(name: str, dropped: list[str], notes: list[str]) -> NoEpisodeError:
+    first = f"; the first: {dropped[0]}" if dropped else ""
+    return NoEpisodeError(f"no episode of {name} can be simulated: all {len(dropped)} left "
+                          f"out{first}", dropped, notes)
 
 
 def _episode_name(task: str, e) -> str:
