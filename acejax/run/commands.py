@@ -221,8 +221,8 @@ def main(args) -> int:
     from acejax.run.experiment import manifest_of, resolve, run_settings, sim_config
     from acejax.run.manifest import check_settings, open_run_folder, write_run_json
     from acejax.run.methods import method
-    from acejax.tasks.suites import (FILES_SUITE, SUITES, build_suite, is_suite_name,
-                                      suite_from_files)
+    from acejax.tasks.suites import (FILES_SUITE, SUITES, NoEpisodeError, build_suite,
+                                      is_suite_name, suite_from_files)
     s = resolve(args, "run", RUN_COMMAND_DEFAULTS)
     methods = split_names(s["methods"])
     if not methods:
@@ -264,9 +264,12 @@ def main(args) -> int:
                              f"results in {out})\n")
         sim = sim_config(s)
         if s["suite"] == FILES_SUITE:
-            suite = suite_from_files(s["episodes_file"], scene_dir=s["scene_dir"], sim=sim)
-            for why in suite.dropped:
-                sys.stderr.write(f"acejax run: left out {why}\n")
+            try:
+                suite = suite_from_files(s["episodes_file"], scene_dir=s["scene_dir"], sim=sim)
+            except NoEpisodeError as e:  # every reason, then the one-line refusal
+                print_file_diagnostics(e.notes, e.dropped)
+                raise
+            print_file_diagnostics(suite.notes, suite.dropped, len(suite))
         else:
             suite = build_suite(s["suite"], sim)
         configs, jobs = jobs_for(suite, methods, s["episodes"])
@@ -312,6 +315,19 @@ def main(args) -> int:
                      "{} requests, {} sent, {} cache hits, {} deduped, {} fallbacks; "
                      "results in {}\n".format(*counts, out))
     return report_validity("acejax run", out, rows, rate)
+
+
+def print_file_diagnostics(notes, dropped, kept: int | None = None, file=None) -> None:
+    """A file suite's diagnostics on stderr: one line per file with names outside the
+    vocabulary, one per episode left out, and how many were left out of how many."""
+    file = file or sys.stderr
+    for line in notes:
+        file.write(f"acejax run: {line}\n")
+    for why in dropped:
+        file.write(f"acejax run: left out {why}\n")
+    if dropped and kept is not None:
+        file.write(f"acejax run: {len(dropped)} of {len(dropped) + kept} episodes left out, "
+                   "reasons above\n")
 
 
 def check_not_sharded(out: Path, resume: bool, ray_opts, command: str) -> None:

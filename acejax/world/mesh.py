@@ -21,6 +21,7 @@ leaves nothing behind.
 
 from __future__ import annotations
 
+import csv
 import json
 import os
 import re
@@ -161,7 +162,10 @@ def _face_colors_from_vertices(mesh) -> np.ndarray | None:
 
 
 def read_semantic_txt(path: str | os.PathLike) -> dict[tuple[int, int, int], tuple[int, str]]:
-    """HM3D ``*.semantic.txt``: lines ``id,HEXCOLOR,"category",region`` → {rgb: (id, category)}."""
+    """HM3D ``*.semantic.txt``: lines ``id,HEXCOLOR,"category",region`` → {rgb: (id, category)}.
+
+    Categories are returned as annotated (a quoted name may hold commas); they are mapped
+    onto the vocabulary where they are used (:mod:`acejax.world.category_names`)."""
     path = os.fspath(path)
     if not os.path.isfile(path):
         raise SceneFileError(f"{path}: no such semantic annotation file")
@@ -171,14 +175,14 @@ def read_semantic_txt(path: str | os.PathLike) -> dict[tuple[int, int, int], tup
             line = line.strip()
             if not line or not line[0].isdigit():
                 continue  # header
-            parts = [p.strip() for p in line.split(",")]
+            parts = [p.strip() for p in next(csv.reader([line], skipinitialspace=True))]
             try:
                 iid = int(parts[0])
                 hexc = parts[1].lstrip("#")
                 rgb = (int(hexc[0:2], 16), int(hexc[2:4], 16), int(hexc[4:6], 16))
             except (ValueError, IndexError) as e:
                 raise SceneFileError(f"{path}:{n}: expected 'id,HEXCOLOR,\"category\",region', got {line!r}") from e
-            cat = parts[2].strip('"') if len(parts) > 2 else ""
+            cat = parts[2] if len(parts) > 2 else ""
             table[rgb] = (iid, cat)
     if not table:
         raise SceneFileError(f"{path}: no annotation lines")

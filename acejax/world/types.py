@@ -61,6 +61,11 @@ class Instance:
 
     @property
     def is_object(self) -> bool:
+        """Neither structure nor a placeholder: a mesh scene's record is indexed by instance
+        id, so ids its scan skips (HM3D numbers instances from 1) hold an entry with no name
+        and no geometry, which is no object."""
+        if not self.category and not self.box_ids:
+            return False
         return self.category not in STRUCTURE_CATEGORIES
 
 
