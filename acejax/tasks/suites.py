@@ -375,8 +375,8 @@ def _check_goals(ep: NavEpisode, sf: SceneFiles, drawn: set[int], named: Mapping
 def _unknown_note(path: str, what: str, counts: Counter) -> list[str]:
     if not counts:
         return []
-    return [f"{path}: {sum(counts.values())} {what} in {len(counts)} names not in the "
-            f"vocabulary, kept as named: {describe_unknown(counts)}"]
+    return [f"{path}: names outside the vocabulary (kept as named), {what} per name: "
+            f"{describe_unknown(counts)}"]
 
 
 def _shift_goal(g: Goal, dz: float) -> Goal:
@@ -418,7 +418,8 @@ def suite_from_files(episode_paths, scene_dir=None, scenes=None,
     bed; names compared in the vocabulary's names, :mod:`acejax.world.category_names`; an
     instance the scan leaves unnamed takes the goal's name, and two goals may not name it
     differently); no floor under the start; a start farther than 0.5 m from any navigable
-    cell. When nothing is left, :class:`NoEpisodeError` carries the lines.
+    cell. A GOAT episode with one such goal is left out whole (its subtasks run as one
+    sequence). When nothing is left, :class:`NoEpisodeError` carries the lines.
     ``Suite.notes`` holds one line per episode or annotation file that uses names outside the
     vocabulary, with their counts.
     """

@@ -7,6 +7,7 @@ The scan is built here: a floor and five boxes as an HM3D ``<stem>.semantic.glb`
 colours per vertex, y-up) with its ``<stem>.semantic.txt`` (ids from 1, as HM3D numbers them).
 """
 
+import io
 import json
 
 import numpy as np
@@ -14,6 +15,7 @@ import pytest
 import trimesh
 
 from acejax.config import CameraConfig, SimConfig
+from acejax.run.commands import print_file_diagnostics
 from acejax.tasks.habitat import position_to_habitat
 from acejax.tasks.loaders import parse_goat_scene, parse_ovon
 from acejax.tasks.suites import NoEpisodeError, suite_from_files
@@ -119,7 +121,8 @@ def test_episode_goal_names_resolve_and_key_the_raw_tables():
     assert ep.goals[0].category == "sofa" and ep.goals[0].instance_ids == ("couch_4",)
     goat = {"episodes": [{"episode_id": 1, "scene_id": KEY, "start_position": START,
                           "start_rotation": [0, 0, 0, 1],
-                          "tasks": [["Bath Tub", "object", None], ["couch", "description", "couch_4"]]}],
+                          "tasks": [["Bath Tub", "object", None],
+                                    ["couch", "description", "couch_4"]]}],
             "goals": {f"{KEY}_Bath Tub": [{"object_id": "tub_8", "position": [0, 0, 0]}],
                       f"{KEY}_couch": [{"object_id": "couch_4", "position": [0, 0, 0],
                                         "lang_desc": "the grey couch"}]}}
@@ -184,10 +187,17 @@ def test_goals_the_scan_cannot_hold_are_left_out_one_line_each(scan, tmp_path):
         house = suite.bank[KEY].house
         assert house.instances[4].category == "sofa" and house.instances[5].category == "bed"
         assert suite.notes == [
-            f"{ovon}: 1 goals in 1 names not in the vocabulary, kept as named: shower dial ×1",
-            f"{txt}: 2 instances in 1 names not in the vocabulary, kept as named: "
+            f"{ovon}: names outside the vocabulary (kept as named), goals per name: "
+            "shower dial ×1",
+            f"{txt}: names outside the vocabulary (kept as named), instances per name: "
             "shower dial ×2",
         ]
+        out = io.StringIO()
+        print_file_diagnostics(suite.notes, suite.dropped, len(suite), out)
+        lines = out.getvalue().splitlines()
+        assert lines[:2] == [f"acejax run: {n}" for n in suite.notes]
+        assert lines[2:6] == [f"acejax run: left out {d}" for d in suite.dropped]
+        assert lines[6:] == ["acejax run: 4 of 7 episodes left out, reasons above"]
     finally:
         suite.bank.close()
 
