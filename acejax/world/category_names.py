@@ -153,8 +153,17 @@ MODIFIERS: tuple[str, ...] = tuple(sorted(set(ROOM_TYPES) | {
     "upper", "decorative", "antique", "old", "modern", "electric"}, key=lambda w: -len(w)))
 
 _KNOWN = frozenset(CATEGORY_NAMES) | frozenset(STRUCTURE)
-for _raw, _name in ALIASES.items():  # the table maps onto the vocabulary only
-    assert _name in _KNOWN and _raw not in _KNOWN, (_raw, _name)
+
+
+def _validate() -> None:
+    """The table maps names outside the vocabulary onto it, each raw name once."""
+    raws = [r for rs in _SYNONYMS.values() for r in rs]
+    assert len(raws) == len(set(raws)), "a raw name listed twice"
+    for raw, name in ALIASES.items():
+        assert name in _KNOWN and raw not in _KNOWN, (raw, name)
+
+
+_validate()
 
 _NOTE = re.compile(r"\s*/\s*(?:otherroom|otheroom|outside|w\b.*)$")
 _PROBABLY = re.compile(r"^unknown\s*/+\s*(?:probably|proably|probaby)\s+")
