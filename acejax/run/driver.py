@@ -233,34 +233,44 @@ class Evaluator:
                            objects=blank.objects, snapshots=blank.snapshots, params=blank.params)
         self.state = device.select(jnp.asarray(fresh), blank, self.state)
         self.state = self.shard.place(self.state)
-        for b in np.flatnonzero(fresh):
-            self._start_subtask(int(b))
+        self._start_subtasks([int(b) for b in np.flatnonzero(fresh)])
 
     def _goal_ids(self, slot: _Slot) -> list[int]:
         if slot.job.answer_oriented:
             return [int(i) for i in slot.job.question.evidence_ids]
         return [instance_id_of(n) for n in slot.job.goals[slot.agent.subtask].instance_ids]
 
-    def _start_subtask(self, b: int) -> None:
-        """Geodesic field to the (sub)task's goal view points: L* now, success at the stop."""
-        slot = self.slots[b]
-        ids = self._goal_ids(slot)
-        cells = self.bank[slot.job.scene].view_point_cells(ids)
-        nav = self.bank[slot.job.scene].nav
-        src = np.zeros((1,) + nav.reachable.shape, bool)
-        if len(cells):
-            src[0, cells[:, 0], cells[:, 1]] = True
-        slot.field = np.asarray(device.geodesic_to(
-            self.bank.reachable, jnp.asarray([self._scene_of(slot.job)], jnp.int32),
-            jnp.asarray(src), cell_m=self.sim.map.voxel_m))[0]
-        d = self._field_at(slot, slot.start_xy)
-        slot.shortest_m = d if math.isfinite(d) else None
-        if slot.agent.config.control == "oracle":  # the upper-bound control reads ground truth
-            slot.agent.oracle = oracle_hint(self.bank[slot.job.scene], slot.field, ids,
-                                            slot.start_xy, self.sim.camera,
-                                            slot.job.answer_oriented)
-        if slot.job.answer_oriented and slot.job.question.reference_path_m is not None:
-            slot.shortest_m = float(slot.job.question.reference_path_m)
+    def _start_subtasks(self, bs: list[int]) -> None:
+        """Geodesic fields to the (sub)tasks' goal view points of slots ``bs``, all in one
+        device call (padded to a power of two) and one copy back: L* now, success at the
+        stop."""
+        if not bs:
+            return
+        n = 1 << int(math.ceil(math.log2(len(bs))))
+        src = np.zeros((n,) + tuple(self.bank.reachable.shape[1:]), bool)
+        scenes = np.zeros(n, np.int32)
+        ids = {}
+        for j, b in enumerate(bs):
+            job = self.slots[b].job
+            ids[b] = self._goal_ids(self.slots[b])
+            cells = self.bank[job.scene].view_point_cells(ids[b])
+            if len(cells):
+                src[j, cells[:, 0], cells[:, 1]] = True
+            scenes[j] = self._scene_of(job)
+        scenes[len(bs):] = scenes[0]  # padding rows: no sources, an all-inf field
+        fields = np.asarray(device.geodesic_to(self.bank.reachable, jnp.asarray(scenes),
+                                               jnp.asarray(src), cell_m=self.sim.map.voxel_m))
+        for j, b in enumerate(bs):
+            slot = self.slots[b]
+            slot.field = fields[j]
+            d = self._field_at(slot, slot.start_xy)
+            slot.shortest_m = d if math.isfinite(d) else None
+            if slot.agent.config.control == "oracle":  # the upper bound reads ground truth
+                slot.agent.oracle = oracle_hint(self.bank[slot.job.scene], slot.field, ids[b],
+                                                slot.start_xy, self.sim.camera,
+                                                slot.job.answer_oriented)
+            if slot.job.answer_oriented and slot.job.question.reference_path_m is not None:
+                slot.shortest_m = float(slot.job.question.reference_path_m)
 
     def _field_at(self, slot: _Slot, xy) -> float:
         c = self.bank[slot.job.scene].nav.spec.to_cell(np.asarray(xy, np.float32))
@@ -539,7 +549,7 @@ class Evaluator:
         answers.update(self._run_rounds(need, fallback=lambda b: ""))
         scores = self._run_rounds({b: self.slots[b].agent.judge(answers[b]) for b in eqa},
                                   fallback=lambda b: 1)
-        freed, subtask_reset = [], np.zeros(self.B, bool)
+        freed, subtask_reset, next_subtask = [], np.zeros(self.B, bool), []
         pose = np.asarray(self.state.pose)
         for b in sorted(stops):
             slot = self.slots[b]
@@ -554,14 +564,15 @@ class Evaluator:
                 # GOAT: the next subtask starts where this one stopped; memories persist,
                 # R_t and H_t belong to the old goal and are cleared.
                 slot.agent.next_subtask()
-                xy = np.asarray(self.state.pose)[b, :2]
+                xy = pose[b, :2]
                 slot.t, slot.path_m, slot.remaining, slot.decision_m = 0, 0.0, math.inf, 0.0
                 slot.start_xy = [float(xy[0]), float(xy[1])]
                 subtask_reset[b] = True
-                self._start_subtask(b)
+                next_subtask.append(b)
             else:
                 self._record(slot, {})
                 freed.append(b)
+        self._start_subtasks(next_subtask)
         if subtask_reset.any():
             status, history = reset_slots(self.state.status, self.state.history,
                                           jnp.asarray(subtask_reset))
@@ -643,7 +654,7 @@ class Evaluator:
         self.state = self.shard.place(dev)
         self.cursor, self.global_step = host["cursor"], host["global_step"]
         self._paid.replay_from(host.get("paid_offset", self._paid.offset()))
-        freed = []
+        freed, shortest = [], {}
         for b, d in enumerate(host["slots"]):
             if d is None or d["job"] in self.done_ids:
                 self.slots[b] = None  # finished after the checkpoint: recorded already
@@ -658,9 +669,10 @@ class Evaluator:
                          start_xy=d["start_xy"], trajectory=d["trajectory"],
                          decisions=d["decisions"], account=JobAccount.from_json(d["account"]))
             self.slots[b] = slot
-            shortest = d["shortest_m"]
-            self._start_subtask(b)
-            slot.shortest_m = shortest
+            shortest[b] = d["shortest_m"]
+        self._start_subtasks(list(shortest))
+        for b, d in shortest.items():  # L* as the subtask began, not from the resumed pose
+            self.slots[b].shortest_m = d
         if freed:
             self._fill(freed)
 
