@@ -2,22 +2,25 @@
 view points and a :class:`~acejax.world.types.House`-compatible ground-truth record.
 
 The level's frame
-    A scan is simulated one floor (level) at a time. The level's floor height comes from the
-    episode starts on it (the highest floor-like surface under each start) or, without starts,
-    from the height holding most horizontal floor area. The mesh is shifted so that this floor
-    lies at z = 0 — the height every part of the agent (camera at 1.5 m, body band, TSDF) is
-    measured from — and x, y stay as they are, so episode positions keep their xy. Positions
-    read from episode files are moved into the frame with :func:`to_level_frame`.
+    A scan is simulated one floor (level) at a time. Floor levels come from the mesh
+    (:mod:`acejax.world.mesh_levels`: large enclosed horizontal slabs, never a bed or a
+    table top); a level is the one given, else the one most of its starts stand on, else
+    the lowest. The mesh is shifted so that this floor lies at z = 0 — the height every part
+    of the agent (camera at 1.5 m, body band, TSDF) is measured from — and x, y stay as they
+    are, so episode positions keep their xy. Positions read from episode files are moved
+    into the frame with :func:`to_level_frame`.
 
 Ground truth record (``MeshLevel.house``)
     ``instances[i]`` is instance id i (ids as the mesh labels faces, so goal names such as
     "chair_42" keep pointing at their instance); its category is the one the episode files
     give the instance (the benchmark's goal name), else the mesh's annotation mapped onto the
-    vocabulary (:mod:`acejax.world.category_names`), else "" (ids with no annotation). Colour,
-    state and support are kept where the file carries them (acejax's own exports). Rooms are
-    unknown (``rooms == []``, ``room_id == -1``). ``boxes`` holds one box per instance, the
-    bounds of its faces: an instance's extent for the simulated VLM's tables and the metrics,
-    not geometry to render (meshes render through :mod:`acejax.render.mesh`).
+    vocabulary (:mod:`acejax.world.category_names`), else "" (ids with no annotation). Colour and
+    state are kept where the file carries them; so is support (acejax's own exports), else
+    it comes from the geometry (:mod:`acejax.world.mesh_support`: the object an instance's
+    bottom rests on). Rooms are unknown (``rooms == []``, ``room_id == -1``). ``boxes``
+    holds one box per instance, the bounds of its faces: an instance's extent for the
+    simulated VLM's tables and the metrics, not geometry to render (meshes render through
+    :mod:`acejax.render.mesh`).
     ``extras["geometry_digest"]`` fingerprints the mesh for caches; ``extras["floor_z"]`` is
     the shift applied.
 
@@ -39,15 +42,15 @@ import numpy as np
 from acejax.world.category_names import canonical_category, is_walkable
 from acejax.world.grid import GridSpec
 from acejax.world.mesh import SceneFileError, SceneMesh
-from acejax.world.mesh_navgrid import FLOOR_TOL_M, NavGridError, floor_heights, mesh_navgrid
-from acejax.world.mesh_raster import triangles, unit_normals
+from acejax.world.mesh_levels import MIN_LEVEL_AREA_M2, floor_levels, start_levels
+from acejax.world.mesh_navgrid import FLOOR_TOL_M, NavGridError, mesh_navgrid
+from acejax.world.mesh_raster import triangles
+from acejax.world.mesh_support import support_ids
 from acejax.world.navgrid import NavGrid
 from acejax.world.types import BoxSet, House, Instance
 from acejax.world.viewpoints import ViewPoints
 
-LEVEL_GAP_M = 0.5  # starts whose floors differ by more than this are on different levels
 BOUNDS_MARGIN_M = 1.0  # the level's xy bounds: the reachable area plus this
-START_PROBE_M = 0.3  # a start's floor is searched from this above the start down
 
 
 class MeshSceneError(SceneFileError):
@@ -60,8 +63,9 @@ class MeshSceneSource:
 
     mesh:       the scan as loaded (z-up, the file's frame).
     starts_xyz: [N, 3] episode start positions on this level (file frame); may be empty.
-    level_z:    the level's floor height (file frame); None: from the starts, else the
-                height with the most floor area.
+    level_z:    the level's floor height (file frame); None: the floor level
+                (:func:`~acejax.world.mesh_levels.floor_levels`) most starts are on, else
+                the lowest.
     categories: instance id -> category given by the episode files (wins over the mesh's).
     """
 
@@ -69,49 +73,6 @@ class MeshSceneSource:
     starts_xyz: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.float32))
     level_z: float | None = None
     categories: Mapping[int, str] = field(default_factory=dict)
-
-
-def start_floor_heights(mesh: SceneMesh, starts_xyz) -> np.ndarray:
-    """[N] floor height under each start [N, 3] (file frame; NaN where there is no floor)."""
-    s = np.asarray(starts_xyz, np.float64).reshape(-1, 3)
-    if not len(s):
-        return np.zeros(0)
-    return floor_heights(mesh.vertices, mesh.faces, s[:, :2], s[:, 2] + START_PROBE_M)
-
-
-def group_levels(floor_z: np.ndarray, gap_m: float = LEVEL_GAP_M) -> tuple[np.ndarray, np.ndarray]:
-    """Cluster floor heights [N] into levels: (level index [N], -1 for NaN; level heights [L],
-    ascending, each the median of its members)."""
-    z = np.asarray(floor_z, np.float64)
-    ok = np.flatnonzero(np.isfinite(z))
-    label = np.full(len(z), -1, np.int64)
-    if not len(ok):
-        return label, np.zeros(0)
-    order = ok[np.argsort(z[ok], kind="stable")]
-    brk = np.concatenate([[0], np.cumsum(np.diff(z[order]) > gap_m)])
-    label[order] = brk
-    heights = np.array([np.median(z[order][brk == k]) for k in range(int(brk[-1]) + 1)])
-    return label, heights
-
-
-def dominant_floor_z(mesh: SceneMesh, bin_m: float = 0.1, slab_m: float = 0.3) -> float:
-    """The floor (file frame) of a scan given without episode starts: the lowest height band
-    holding at least half as much horizontal area as the largest one (floors and ceilings
-    have about the same area; the lowest such band is the ground floor), moved up to the
-    highest such band within ``slab_m`` (the top of a floor slab, not its underside)."""
-    tri = triangles(mesh.vertices, mesh.faces)
-    n, area = unit_normals(tri)
-    flat = np.abs(n[:, 2]) >= 0.9
-    if not flat.any():
-        raise MeshSceneError(f"{mesh.source or '<mesh>'}: no horizontal surface to stand on")
-    z = tri[flat, :, 2].mean(1)
-    k = np.floor(z / bin_m).astype(np.int64)
-    ks, inv = np.unique(k, return_inverse=True)
-    per_bin = np.bincount(inv, weights=area[flat])
-    big = np.flatnonzero(per_bin >= 0.5 * per_bin.max())
-    low = big[0]
-    top = max(b for b in big if (ks[b] - ks[low]) * bin_m <= slab_m + 1e-9)
-    return float(np.median(z[inv == top]))
 
 
 def to_level_frame(xyz, floor_z: float) -> np.ndarray:
@@ -147,6 +108,10 @@ def ground_truth_house(mesh: SceneMesh, categories: Mapping[int, str], bounds, s
     uid, first = np.unique(fi[order], return_index=True)
     rows = dict(zip(uid.tolist(), np.split(order, first[1:])))
     tri = triangles(mesh.vertices, mesh.faces)
+    cats = {i: _category(i, mesh.instances, categories) for i in range(n)}
+    # acejax's own exports carry support_id; a scan's comes from its geometry
+    derived = ({} if all("support_id" in (mesh.instances.get(i) or {}) for i in rows)
+               else support_ids(mesh.vertices, mesh.faces, fi, cats))
     lo, hi, rgb, inst_of_box = [], [], [], []
     instances = []
     for i in range(n):
@@ -167,9 +132,10 @@ def ground_truth_house(mesh: SceneMesh, categories: Mapping[int, str], bounds, s
             rgb.append(colour)
             inst_of_box.append(i)
         instances.append(Instance(
-            id=i, category=_category(i, mesh.instances, categories), room_id=-1,
+            id=i, category=cats[i], room_id=-1,
             color_name=str(attrs.get("color_name", "")), rgb=colour,
-            state=str(attrs.get("state", "")), support_id=int(attrs.get("support_id", -1)),
+            state=str(attrs.get("state", "")),
+            support_id=int(attrs.get("support_id", derived.get(i, -1))),
             box_ids=box_ids))
     boxes = BoxSet(np.asarray(lo, np.float32).reshape(-1, 3),
                    np.asarray(hi, np.float32).reshape(-1, 3),
@@ -205,17 +171,8 @@ class MeshLevel:
         mesh = source.mesh
         self.name = name or mesh.source or "<mesh>"
         starts = np.asarray(source.starts_xyz, np.float64).reshape(-1, 3)
-        if source.level_z is not None:
-            floor_z = float(source.level_z)
-        elif len(starts):
-            _, levels = group_levels(start_floor_heights(mesh, starts))
-            if not len(levels):
-                raise MeshSceneError(f"{self.name}: no floor under any episode start "
-                                     f"(first start {starts[0].tolist()})")
-            floor_z = float(levels[0])
-        else:
-            floor_z = dominant_floor_z(mesh)
-        self.floor_z = floor_z
+        self.floor_z = floor_z = (float(source.level_z) if source.level_z is not None
+                                  else self._level_z(mesh, starts))
         v = mesh.vertices.astype(np.float32, copy=True)
         v[:, 2] -= np.float32(floor_z)
         self.mesh = SceneMesh(v, mesh.faces, mesh.face_instance, mesh.face_rgb,
@@ -250,6 +207,21 @@ class MeshLevel:
         self._sight = None  # SightMesh, built on first use (Warp is imported then)
         self._view_points: dict[int, np.ndarray] = {}
         self.camera_height_m = camera_height_m
+
+    def _level_z(self, mesh: SceneMesh, starts: np.ndarray) -> float:
+        """The floor level most starts are on (the lowest on ties), or without starts the
+        lowest level (file frame)."""
+        levels = floor_levels(mesh.vertices, mesh.faces)
+        if not levels:
+            raise MeshSceneError(f"{self.name}: no floor level (no enclosed horizontal region of "
+                                 f"at least {MIN_LEVEL_AREA_M2:g} m²)")
+        if not len(starts):
+            return levels[0].z
+        on, why = start_levels(mesh.vertices, mesh.faces, levels, starts)
+        if not (on >= 0).any():
+            raise MeshSceneError(f"{self.name}: no episode start is on a floor level (first "
+                                 f"start {starts[0].tolist()}: {why[0]})")
+        return levels[int(np.argmax(np.bincount(on[on >= 0])))].z
 
     def _navgrid(self, v, faces, starts, walkable, extent_m, cell_m, radius_m, height_m):
         """Navigable grid on a grid over the mesh, then cropped to the map grid centred on the
