@@ -30,8 +30,8 @@ from acejax.tasks.loaders import (EpisodeFileError, load_aeqa, parse_goat_scene,
                                   read_json)
 from acejax.tasks.navigation import goat_scene, instance_id_of, ovon_episodes
 from acejax.world.mesh_navgrid import SNAP_M
-from acejax.world.mesh_scene import (MeshSceneSource, group_levels, start_floor_heights,
-                                     to_level_frame)
+from acejax.world.mesh_levels import floor_levels, start_levels
+from acejax.world.mesh_scene import MeshSceneSource, to_level_frame
 from acejax.world.scene_files import SceneFiles, find_scene_files, scene_files
 
 
@@ -349,8 +349,9 @@ def suite_from_files(episode_paths, scene_dir=None, scenes=None,
     ``house-<seed>`` with no file are procedural houses. Every file is checked to exist before
     any is loaded. A scan whose episodes start on several floors becomes one scene per level,
     keyed ``<scene>:L<k>`` (k = 0 the lowest); episodes move into their level's frame
-    (``acejax.world.mesh_scene``). Episodes that start with no floor under them or farther
-    than 0.5 m from any navigable cell are left out, listed in ``Suite.dropped``.
+    (``acejax.world.mesh_scene``). Episodes that start on no floor level of the scan
+    (``acejax.world.mesh_levels``: no floor under them, or on furniture) or farther than
+    0.5 m from any navigable cell are left out, listed with the reason in ``Suite.dropped``.
     """
     questions, ovon, goat = read_episode_files(episode_paths)
     tasks = ([("eqa", q) for q in questions] + [("ovon", e) for e in ovon]
@@ -382,16 +383,18 @@ def suite_from_files(episode_paths, scene_dir=None, scenes=None,
             continue
         mesh = files[key].load()
         starts = np.stack([np.asarray(e.start_position, np.float64) for _, e in mine])
-        level, heights = group_levels(start_floor_heights(mesh, starts))
+        levels = floor_levels(mesh.vertices, mesh.faces)
+        level, why = start_levels(mesh.vertices, mesh.faces, levels, starts)
         cats = _goal_categories([e for t, e in mine if t != "eqa"])
-        for k, z in enumerate(heights):
-            lkey = key if len(heights) == 1 else f"{key}:L{k}"
+        used = sorted(set(level[level >= 0].tolist()))
+        for k in used:  # keys L<k> count the scan's floor levels from the lowest
+            lkey = key if len(used) == 1 else f"{key}:L{k}"
+            z = levels[k].z
             members = [m for m, lv in zip(mine, level) if lv == k]
-            sources[lkey] = MeshSceneSource(mesh, starts[level == k], float(z), cats)
-            placed += [(t, _into_level(e, lkey, float(z))) for t, e in members]
-        dropped += [f"{_episode_name(t, e)}: no floor under the start "
-                    f"{np.round(e.start_position, 3).tolist()}"
-                    for (t, e), lv in zip(mine, level) if lv < 0]
+            sources[lkey] = MeshSceneSource(mesh, starts[level == k], z, cats)
+            placed += [(t, _into_level(e, lkey, z)) for t, e in members]
+        dropped += [f"{_episode_name(t, e)}: {w} (start {np.round(e.start_position, 3).tolist()})"
+                    for (t, e), lv, w in zip(mine, level, why) if lv < 0]
     if not placed:
         raise SuiteError(f"no episode of the files can be simulated, all {len(dropped)} left "
                          "out: " + "; ".join(dropped))

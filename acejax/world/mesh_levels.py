@@ -18,8 +18,9 @@ On a grid of ``cell_m`` cells over the mesh (file frame, z up):
    (walls, furniture) rather than open drops. A bed top or a table is too small, and open on
    most sides; the upper side of a ceiling has nothing rising from it.
 
-Candidates whose levels come out within ``SLAB_M`` of each other are one level (the larger
-region). Starts are matched to a level by the floor under them (the highest horizontal surface
+Of levels closer than ``STOREY_M`` in height, only the one with the larger region is kept: a
+bed top in a corner, enclosed on two sides, is not a storey above the floor it stands on
+(and a split level of a few steps is not simulated apart from its storey). Starts are matched to a level by the floor under them (the highest horizontal surface
 from ``START_PROBE_M`` above the start down): within ``FLOOR_TOL_M`` of a level's height, else
 the start is on no level and gets a reason. Host-side numpy.
 """
@@ -43,7 +44,8 @@ MIN_LEVEL_AREA_M2 = 4.0  # a level's walkable region covers at least this
 HEADROOM_M = 1.5  # a standable cell has no horizontal surface this far above its floor
 BAND_M = (0.2, 1.5)  # obstructions (walls, furniture sides) are looked for in this band
 MIN_ENCLOSED = 0.5  # fraction of a level region's border that is obstructed
-SLAB_M = 0.3  # levels closer than this are one (a slab's top and underside, a threshold)
+SLAB_M = 0.3  # candidate heights closer than this are one (a slab's top and underside)
+STOREY_M = 2.0  # levels are at least this far apart: of closer ones, the larger region
 START_PROBE_M = 0.3  # a start's floor is searched from this above the start down
 
 
@@ -85,7 +87,7 @@ def _candidate_heights(z: np.ndarray, cell_area: float) -> list[float]:
     order = sorted(np.flatnonzero(win >= MIN_LEVEL_AREA_M2), key=lambda b: (-win[b], -b))
     taken: list[int] = []
     for b in order:
-        if all(abs(b - t) > r for t in taken):
+        if all(abs(b - t) >= r for t in taken):
             taken.append(int(b))
     out = []
     for b in sorted(taken):
@@ -138,16 +140,11 @@ def floor_levels(vertices: np.ndarray, faces: np.ndarray,
         if enclosed < MIN_ENCLOSED:
             continue
         found.append(FloorLevel(float(np.median(top.reshape(shape)[region])), area, enclosed))
-    found.sort(key=lambda f: f.z)
-    merged: list[FloorLevel] = []
-    for f in found:
-        if merged and f.z - merged[-1].z < SLAB_M:
-            if f.area_m2 > merged[-1].area_m2 or (f.area_m2 == merged[-1].area_m2
-                                                  and f.z > merged[-1].z):
-                merged[-1] = f
-            continue
-        merged.append(f)
-    return merged
+    kept: list[FloorLevel] = []
+    for f in sorted(found, key=lambda f: (-f.area_m2, f.z)):
+        if all(abs(f.z - k.z) >= STOREY_M for k in kept):
+            kept.append(f)
+    return sorted(kept, key=lambda f: f.z)
 
 
 def start_levels(vertices: np.ndarray, faces: np.ndarray, levels: list[FloorLevel],

@@ -2,9 +2,8 @@ import numpy as np
 import pytest
 
 from acejax.world.mesh import SceneMesh, house_mesh
-from acejax.world.mesh_scene import (MeshLevel, MeshSceneError, MeshSceneSource,
-                                     dominant_floor_z, group_levels, start_floor_heights,
-                                     to_level_frame)
+from acejax.world.mesh_levels import floor_levels, start_levels
+from acejax.world.mesh_scene import MeshLevel, MeshSceneError, MeshSceneSource, to_level_frame
 from acejax.world.navgrid import navgrid
 
 EXTENT = 25.6
@@ -22,19 +21,19 @@ def _two_storeys(house, dz=3.0):
                      np.concatenate([m.face_rgb, m.face_rgb]), attrs, "two-storeys")
 
 
-def test_levels_from_starts(house):
+def test_levels_from_the_mesh_and_starts_on_them(house):
     mesh = _two_storeys(house)
+    levels = floor_levels(mesh.vertices, mesh.faces)
+    np.testing.assert_allclose([lv.z for lv in levels], [0.0, 3.0], atol=1e-6)
     s = house.start_xy
     starts = np.array([[s[0], s[1], 0.05], [s[0], s[1], 3.04], [s[0], s[1], 0.0],
                        [50.0, 50.0, 0.0]])
-    z = start_floor_heights(mesh, starts)
-    np.testing.assert_allclose(z[:3], [0.0, 3.0, 0.0], atol=1e-5)
-    assert np.isnan(z[3])
-    level, heights = group_levels(z)
-    assert level.tolist() == [0, 1, 0, -1]
-    np.testing.assert_allclose(heights, [0.0, 3.0], atol=1e-5)
-    assert dominant_floor_z(house_mesh(house)) == pytest.approx(0.0, abs=1e-6)
-    assert dominant_floor_z(mesh) == pytest.approx(0.0, abs=1e-6)  # the lower storey
+    on, why = start_levels(mesh.vertices, mesh.faces, levels, starts)
+    assert on.tolist() == [0, 1, 0, -1]
+    assert why[:3] == ["", "", ""] and why[3] == "no floor under the start"
+    # without starts, a level is the lowest floor; with them, the one most starts are on
+    assert MeshLevel(MeshSceneSource(mesh), extent_m=EXTENT).floor_z == 0.0
+    assert MeshLevel(MeshSceneSource(mesh, starts[[1, 3]]), extent_m=EXTENT).floor_z == 3.0
 
 
 def test_upper_level_is_the_house_in_its_own_frame(house):
@@ -90,7 +89,7 @@ def test_ground_truth_record(house):
 
 def test_no_floor_under_the_starts_is_an_error(house):
     m = house_mesh(house)
-    with pytest.raises(MeshSceneError, match="no floor under any episode start"):
+    with pytest.raises(MeshSceneError, match="scan.glb: no episode start is on a floor level.*no floor under the start"):
         MeshLevel(MeshSceneSource(m, np.array([[80.0, 80.0, 0.0]])), extent_m=EXTENT,
                   name="scan.glb")
     with pytest.raises(MeshSceneError, match="scan.glb: the reachable area spans"):

@@ -1,0 +1,51 @@
+"""Floor levels from a scan's geometry, and the level each start is on."""
+
+import numpy as np
+import pytest
+
+from acejax.world.mesh import house_mesh
+from acejax.world.mesh_levels import floor_levels, start_levels
+from acejax.world.mesh_scene import MeshLevel, MeshSceneSource
+
+
+def test_two_storeys_give_two_levels_and_no_furniture_level(two_storeys):
+    m = house_mesh(two_storeys)
+    levels = floor_levels(m.vertices, m.faces)
+    # the bed (5.3 m², walls on two sides: half enclosed, 0.5 m over a larger floor), the table
+    # (4.5 m², open all round) and the roof's top (nothing rises from it) are no level
+    np.testing.assert_allclose([lv.z for lv in levels], [0.0, 3.0], atol=1e-6)
+    for lv in levels:
+        # 7.8 x 5.8 m inside the walls, less bed, table, chair and tv stand (cells of 0.1 m)
+        assert 30.0 < lv.area_m2 < 7.8 * 5.8 - 5.28 - 4.5 and lv.enclosed > 0.9
+
+
+def test_start_on_a_bed_is_on_no_level(two_storeys):
+    m = house_mesh(two_storeys)
+    levels = floor_levels(m.vertices, m.faces)
+    starts = np.array([[3.5, 2.0, 0.0], [1.3, 1.2, 0.5], [3.5, 2.0, 3.02], [20.0, 20.0, 0.0],
+                       [1.3, 1.2, 3.5]])
+    on, why = start_levels(m.vertices, m.faces, levels, starts)
+    assert on.tolist() == [0, -1, 1, -1, -1]
+    assert why[0] == why[2] == ""
+    assert why[1] == ("stands on a surface at z=0.50 m, 0.50 m above floor level L0 "
+                      "(z=0.00 m): furniture, not a floor")
+    assert why[3] == "no floor under the start"
+    assert "0.50 m above floor level L1" in why[4]
+    # the level of a scan is the one its starts are on, whatever a bed start says
+    lvl = MeshLevel(MeshSceneSource(m, starts[:2]), extent_m=12.8)
+    assert lvl.floor_z == 0.0 and lvl.start_cells[0] is not None
+
+
+def test_each_storey_gets_its_grid(two_storeys):
+    m = house_mesh(two_storeys)
+    lo, up = (MeshLevel(MeshSceneSource(m, np.array([[3.5, 2.0, z]])), extent_m=12.8)
+              for z in (0.0, 3.0))
+    assert (lo.floor_z, up.floor_z) == (0.0, 3.0)
+    assert up.mesh.vertices[:, 2].min() == pytest.approx(-3.1, abs=1e-5)
+    # the same plan on both storeys: the same navigable cells
+    assert np.array_equal(lo.nav.reachable, up.nav.reachable)
+    area = lo.nav.reachable.sum() * 0.01
+    assert 20.0 < area < 7.8 * 5.8 - 5.28 - 4.5
+    # the upper tv is seen from the upper storey only
+    tv_up = next(o.id for o in two_storeys.instances if o.category == "tv" and o.box_ids[0] > 10)
+    assert len(up.view_point_cells(tv_up)) > 0 and len(lo.view_point_cells(tv_up)) == 0
