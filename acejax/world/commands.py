@@ -1,8 +1,10 @@
-"""Procedural houses: describe a house as JSON, or render its top-down map and start views.
+"""Houses and scans: describe one as JSON, or render its top-down map and start views.
 
 ``acejax world describe --seed S`` prints one JSON object (rooms, object counts per category,
 navigable area, bounds). ``acejax world render --seed S --out DIR`` writes the top-down map and a
 strip of egocentric RGB / depth / instance views of the panoramic capture at the start pose.
+With ``--scene FILE`` instead of ``--seed``, both inspect a scan
+(:mod:`acejax.world.scan_commands`).
 ``acejax world stats --suite NAME [--out FILE]`` prints the suite's scene and episode
 distributions beside the benchmarks' published figures (:mod:`acejax.world.stats`) and writes
 them as JSON.
@@ -23,18 +25,32 @@ from acejax.world.navgrid import navgrid
 from acejax.world.types import House
 
 
+def _scene_arguments(p: argparse.ArgumentParser) -> None:
+    g = p.add_mutually_exclusive_group(required=True)
+    g.add_argument("--seed", type=int, help="procedural house seed (non-negative integer)")
+    g.add_argument("--scene", help="a scan: mesh file (GLB/PLY/OBJ, a .semantic.glb with its "
+                   ".semantic.txt), an HM3D scene folder, or a folder/stem of one")
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     sub = parser.add_subparsers(dest="world_command", required=True)
-    d = sub.add_parser("describe", help="print one JSON object describing the house of a seed")
-    d.add_argument("--seed", type=int, required=True, help="house seed (non-negative integer)")
-    r = sub.add_parser("render", help="write the top-down map and start-pose views of a house")
-    r.add_argument("--seed", type=int, required=True, help="house seed (non-negative integer)")
+    d = sub.add_parser("describe", help="print one JSON object describing a house or a scan")
+    _scene_arguments(d)
+    r = sub.add_parser("render", help="write the top-down map and start-pose views of a house "
+                       "or a scan's level")
+    _scene_arguments(r)
     r.add_argument("--out", required=True, help="output folder (created if missing)")
+    r.add_argument("--level", type=int, default=0,
+                   help="--scene: the floor level to render, 0 the lowest (default 0)")
+    r.add_argument("--at", type=float, nargs=2, metavar=("X", "Y"), default=None,
+                   help="--scene: view from this xy (the file's frame, z up; default the "
+                   "reachable cell farthest from obstacles)")
     r.add_argument("--resolution", type=int, default=256, help="egocentric view size in pixels (default 256)")
     r.add_argument("--views", type=int, default=4, help="views of the panoramic capture (default 4)")
     r.add_argument("--px-per-m", type=float, default=40.0, help="top-down map scale (default 40 px/m)")
     r.add_argument("--renderer", choices=("box", "mesh"), default="box",
-                   help="analytic box renderer (JAX) or Warp mesh renderer of the exported mesh")
+                   help="analytic box renderer (JAX) or Warp mesh renderer of the exported mesh "
+                   "(a --scene scan always renders through the mesh renderer)")
     st = sub.add_parser("stats", help="scene and episode distributions of a suite beside the "
                         "published HM3D / HM3DSem / A-EQA / HM3D-OVON / GOAT-Bench figures")
     st.add_argument("--suite", required=True,
@@ -92,14 +108,18 @@ def view_strip(rgb: np.ndarray, depth: np.ndarray, instance: np.ndarray, gap: in
     return out
 
 
-def render_views(house: House, resolution: int, views: int, renderer: str = "box"):
-    """(rgb [V, H, W, 3], depth [V, H, W], instance [V, H, W]) of the panoramic capture at the
-    start pose, from the renderer of ``acejax.render`` (imported here: it is the heavy part)."""
+def render_views(house: House, resolution: int, views: int, renderer: str = "box",
+                 mesh=None, xy=None):
+    """(rgb [V, H, W, 3], depth [V, H, W], instance [V, H, W]) of the panoramic capture at
+    ``xy`` (default the start pose), from the renderer of ``acejax.render`` (imported here: it
+    is the heavy part). renderer "mesh" renders ``mesh`` (a SceneMesh in the house's frame;
+    default the house's boxes as a mesh)."""
     from acejax.config import CameraConfig
     from acejax.render.renderer import render_panorama
 
     cam = CameraConfig(width=resolution, height=resolution, views=views)
-    pose = np.array([[house.start_xy[0], house.start_xy[1], house.start_yaw]], np.float32)
+    x, y = house.start_xy if xy is None else xy
+    pose = np.array([[x, y, house.start_yaw]], np.float32)
     if renderer == "box":
         from acejax.render.box import render_boxes
         from acejax.render.types import pack_scenes
@@ -109,7 +129,7 @@ def render_views(house: House, resolution: int, views: int, renderer: str = "box
         from acejax.render.mesh import TriangleMesh, pack_meshes, release_meshes, render_mesh
         from acejax.world.mesh import house_mesh
 
-        m = house_mesh(house)
+        m = house_mesh(house) if mesh is None else mesh
         scene = pack_meshes([TriangleMesh(m.vertices, m.faces, m.face_instance, m.face_rgb)])
         try:
             obs = render_panorama(render_mesh, scene, pose, cam)
@@ -120,7 +140,7 @@ def render_views(house: House, resolution: int, views: int, renderer: str = "box
 
 
 def _check(args) -> None:
-    if args.seed < 0:
+    if args.seed is not None and args.seed < 0:
         raise SystemExit(f"acejax world: --seed={args.seed}: must be a non-negative integer")
     if getattr(args, "resolution", 8) < 8:
         raise SystemExit(f"acejax world render: --resolution={args.resolution}: must be >= 8")
@@ -157,6 +177,10 @@ def main(args: argparse.Namespace) -> int:
     if args.world_command == "stats":
         return stats_main(args)
     _check(args)
+    if args.scene is not None:
+        from acejax.world import scan_commands
+        return (scan_commands.describe_main(args) if args.world_command == "describe"
+                else scan_commands.render_main(args))
     house = generate_house(args.seed, HouseParams())
     if args.world_command == "describe":
         json.dump(describe(house), sys.stdout)

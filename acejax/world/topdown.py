@@ -228,3 +228,14 @@ def draw_path(img: np.ndarray, house: House, xy, px_per_m: float = 40.0,
     for gx, gy in np.asarray(goals, np.float64).reshape(-1, 2):
         cv2.drawMarker(img, cv.px(gx, gy), (20, 160, 40), cv2.MARKER_STAR, 14, 2)
     return img
+
+
+def draw_points(img: np.ndarray, house: House, xy, px_per_m: float = 40.0,
+                color=(40, 90, 220), radius_px: int = 2) -> np.ndarray:
+    """Draw points (world xy [N, 2], e.g. goal view points) as small dots onto a top-down
+    image of ``house`` made at the same ``px_per_m`` (in place; returned)."""
+    lo, hi = house.bounds
+    cv = _Canvas(lo[:2], hi[:2], px_per_m)
+    for x, y in np.asarray(xy, np.float64).reshape(-1, 2):
+        cv2.circle(img, cv.px(x, y), radius_px, color, -1)
+    return img
