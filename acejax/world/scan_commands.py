@@ -125,10 +125,7 @@ def render_main(args: argparse.Namespace) -> int:
     if args.at is None:  # the most open reachable cell: its views show the most of the level
         clear = ndimage.distance_transform_edt(lvl.nav.reachable)
         at = lvl.nav.spec.to_world(np.array(np.unravel_index(np.argmax(clear), clear.shape)))
-    elif lvl.start_cells[0] is None:
-        raise SystemExit(f"acejax world: render --at {args.at[0]} {args.at[1]}: no navigable "
-                         f"cell of level {k} within 0.5 m")
-    else:
+    else:  # MeshLevel refused an --at with no navigable cell near it
         at = lvl.nav.spec.to_world(np.array(lvl.start_cells[0]))
     stem = f"{scene_stems(str(files.mesh))[0]}_L{k}"
     os.makedirs(args.out, exist_ok=True)

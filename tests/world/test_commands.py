@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from acejax.world import commands
+from acejax.world.mesh import SceneFileError
 from acejax.world.topdown import ROOM_COLORS, render_topdown
 
 
@@ -80,3 +81,82 @@ def test_stats_prints_the_table_and_writes_json(tmp_path, capsys):
     assert "| rooms per scene | 1 |" in text and "HM3DSem: 14.4" in text and "arXiv:2210.05633" in text
     with pytest.raises(SystemExit, match="procedural"):
         run(["stats", "--suite", "procedural:bogus=1"], capsys)
+
+
+def _hm3d_pair(folder, parts, raw_names):
+    """An HM3D-style scan of boxes: <stem>.semantic.glb (y-up, instance colours per vertex)
+    and <stem>.semantic.txt (colour -> id and raw category name), ids from 1."""
+    import trimesh
+
+    from acejax.world.mesh import Z_TO_Y, boxes_to_triangles
+
+    folder.mkdir(parents=True)
+    lo = np.array([p[1] for p in parts], np.float32)
+    hi = np.array([p[2] for p in parts], np.float32)
+    v, f = boxes_to_triangles(lo, hi)
+    colours = np.array([[(7 * k) % 256, (53 * k) % 256, 10 + k] for k in range(1, len(parts) + 1)],
+                       np.uint8)
+    rgba = np.concatenate([np.repeat(colours, 8, 0), np.full((8 * len(parts), 1), 255, np.uint8)], 1)
+    m = trimesh.Trimesh((v.astype(np.float64) @ Z_TO_Y.T), f, vertex_colors=rgba, process=False)
+    (folder / "S2ab.semantic.glb").write_bytes(m.export(file_type="glb"))
+    lines = ["HM3D Semantic Annotations"] + [
+        f'{k},{"".join(f"{c:02X}" for c in colours[k - 1])},"{raw_names[k - 1]}",0'
+        for k in range(1, len(parts) + 1)]
+    (folder / "S2ab.semantic.txt").write_text("\n".join(lines) + "\n")
+
+
+@pytest.fixture(scope="module")
+def hm3d_scan(tmp_path_factory):
+    from .conftest import storey
+    parts = (storey(0.0, 2.9) + storey(3.0, 5.6)
+             + [("ceiling", (0, 0, 5.6), (8, 6, 5.7)), ("clock", (7.0, 0.2, 0.0), (7.5, 0.6, 1.8))])
+    raw = ["flooring" if c == "floor" else "kitchen table" if c == "table" else
+           "grandfather clock" if c == "clock" else "television" if c == "tv" else c
+           for c, _, _ in parts]
+    folder = tmp_path_factory.mktemp("scans") / "00002-S2ab"
+    _hm3d_pair(folder, parts, raw)
+    return folder
+
+
+def test_describe_a_scan(hm3d_scan, capsys):
+    rc, out = run(["describe", "--scene", str(hm3d_scan)], capsys)
+    d = json.loads(out)
+    assert rc == 0 and d["scene"].endswith("S2ab.semantic.glb") and d["unlabelled_faces"] == 0
+    assert [lv["floor_z"] for lv in d["levels"]] == [0.0, 3.0]
+    for lv in d["levels"]:  # inside the walls less bed, table, chair, tv stand and clock;
+        assert 20.0 < lv["navigable_area_m2"] < lv["slab_area_m2"] < 7.8 * 5.8 - 9.8
+    assert d["num_instances"] == 22 and d["instances_without_category"] == 0
+    assert d["categories"] == {"bed": 2, "ceiling": 1, "chair": 2, "dining table": 2, "floor": 2,
+                               "grandfather clock": 1, "tv": 2, "tv stand": 2, "wall": 8}
+    assert d["unknown_categories"] == {"grandfather clock": 1}
+    assert d["supports"] == {"tv on tv stand": 2}
+    # the stem in a folder, and the mesh file, describe the same scan
+    rc, out2 = run(["describe", "--scene", str(hm3d_scan / "S2ab")], capsys)
+    assert json.loads(out2)["levels"] == d["levels"]
+    with pytest.raises(SceneFileError, match="nowhere/S2ab: no such mesh file or scene folder"):
+        run(["describe", "--scene", "nowhere/S2ab"], capsys)
+
+
+def test_render_a_scan_level(hm3d_scan, tmp_path, capsys):
+    rc, out = run(["render", "--scene", str(hm3d_scan / "S2ab.semantic.glb"), "--level", "1",
+                   "--out", str(tmp_path), "--resolution", "24", "--views", "2",
+                   "--px-per-m", "20"], capsys)
+    paths = json.loads(out.splitlines()[-1])  # Warp may announce itself first
+    assert rc == 0 and paths["level"] == 1 and paths["floor_z"] == 3.0
+    assert paths["topdown"].endswith("S2ab_L1_topdown.png") and paths["view_points"] > 100
+    top = cv2.imread(paths["topdown"])[..., ::-1]
+    # the level's bounds: its reachable area (inside the 8 x 6 m walls) and 1 m round it
+    assert 6 * 20 + 40 < top.shape[0] <= 8 * 20 + 41 and 8 * 20 + 40 < top.shape[1] <= 10 * 20 + 41
+    assert np.all(top == (220, 30, 30), -1).sum() > 10  # the viewing point
+    assert np.all(top == (40, 90, 220), -1).sum() > 100  # view points
+    strip = cv2.imread(paths["views"])
+    assert strip.shape[:2] == (3 * 24 + 2 * 4, 2 * 24 + 4)
+    assert strip[:24, :24].std() > 0
+    x, y = paths["at"]
+    assert 0.1 < x < 7.9 and 0.1 < y < 5.9
+    with pytest.raises(SystemExit, match="--level=2: .* has 2 floor level"):
+        run(["render", "--scene", str(hm3d_scan), "--level", "2", "--out", str(tmp_path)], capsys)
+    with pytest.raises(SceneFileError, match=r"L0: no navigable cell within 0.5 m of any start "
+                       r"\(first start \[1.3, 1.2\]\)"):  # on the bed
+        run(["render", "--scene", str(hm3d_scan), "--at", "1.3", "1.2", "--out", str(tmp_path)],
+            capsys)
