@@ -393,7 +393,8 @@ def suite_from_files(episode_paths, scene_dir=None, scenes=None,
             members = [m for m, lv in zip(mine, level) if lv == k]
             sources[lkey] = MeshSceneSource(mesh, starts[level == k], z, cats)
             placed += [(t, _into_level(e, lkey, z)) for t, e in members]
-        dropped += [f"{_episode_name(t, e)}: {w} (start {np.round(e.start_position, 3).tolist()})"
+        dropped += [f"{_episode_name(t, e)}: {w} (start "
+                    f"{[round(float(v), 3) for v in e.start_position]})"
                     for (t, e), lv, w in zip(mine, level, why) if lv < 0]
     if not placed:
         raise SuiteError(f"no episode of the files can be simulated, all {len(dropped)} left "

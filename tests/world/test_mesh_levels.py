@@ -49,3 +49,45 @@ def test_each_storey_gets_its_grid(two_storeys):
     # the upper tv is seen from the upper storey only
     tv_up = next(o.id for o in two_storeys.instances if o.category == "tv" and o.box_ids[0] > 10)
     assert len(up.view_point_cells(tv_up)) > 0 and len(lo.view_point_cells(tv_up)) == 0
+
+
+def test_file_suite_levels_and_left_out_starts(two_storeys, tmp_path):
+    """Episode files over a two-storey scan: each storey is a scene with its own grid and its
+    episodes; a start on a bed and one off the scan are left out, each with its reason, and do
+    not move the floor of the others."""
+    import json
+
+    from acejax.config import CameraConfig, SimConfig
+    from acejax.tasks.habitat import position_to_habitat
+    from acejax.tasks.suites import suite_from_files
+    from acejax.world.mesh import export_glb
+
+    export_glb(two_storeys, tmp_path / "S2ab.glb")
+    starts = {"down": (3.5, 2.0, 0.0), "bed": (1.3, 1.2, 0.5), "up": (6.5, 2.0, 3.0),
+              "up2": (3.0, 3.0, 3.0), "off": (30.0, 30.0, 0.0)}
+    qs = [{"question_id": k, "episode_history": "S2ab", "question": "What is on the tv stand?",
+           "answer": "a tv", "category": "object recognition",
+           "position": position_to_habitat(np.array(p, np.float32)).tolist(),
+           "rotation": [1.0, 0.0, 0.0, 0.0]} for k, p in starts.items()]
+    (tmp_path / "questions.json").write_text(json.dumps(qs))
+    sim = SimConfig(camera=CameraConfig(width=16, height=16))
+    suite = suite_from_files([tmp_path / "questions.json"], scenes={"S2ab": tmp_path / "S2ab.glb"},
+                             sim=sim)
+    try:
+        assert suite.bank.keys == ["S2ab:L0", "S2ab:L1"]
+        by = {q.question_id: q for q in suite.questions}
+        assert sorted(by) == ["down", "up", "up2"]
+        assert by["down"].scene_id == "S2ab:L0" and by["up"].scene_id == "S2ab:L1"
+        np.testing.assert_allclose(by["up"].start_position, [6.5, 2.0, 0.0], atol=1e-5)
+        lo, up = suite.bank["S2ab:L0"], suite.bank["S2ab:L1"]
+        assert lo.level.floor_z == 0.0 and up.level.floor_z == 3.0
+        assert lo.nav.reachable.sum() > 2000 and up.nav.reachable.sum() > 2000
+        for q in suite.questions:
+            sc = suite.bank[q.scene_id]
+            assert np.linalg.norm(sc.snap(q.start_position[:2]) - q.start_position[:2]) < 0.1
+        assert sorted(suite.dropped) == [
+            "eqa bed: stands on a surface at z=0.50 m, 0.50 m above floor level L0 (z=0.00 m): "
+            "furniture, not a floor (start [1.3, 1.2, 0.5])",
+            "eqa off: no floor under the start (start [30.0, 30.0, 0.0])"]
+    finally:
+        suite.bank.close()
