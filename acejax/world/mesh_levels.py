@@ -111,7 +111,7 @@ def floor_levels(vertices: np.ndarray, faces: np.ndarray,
     if not len(z):
         return []
     ncell = shape[0] * shape[1]
-    found: list[FloorLevel] = []
+    cands = []
     for zc in _candidate_heights(z, cell_m * cell_m):
         on = np.abs(z - zc) <= FLOOR_TOL_M
         top = np.full(ncell, -np.inf)
@@ -120,30 +120,31 @@ def floor_levels(vertices: np.ndarray, faces: np.ndarray,
         covered = np.zeros(ncell, bool)
         covered[cell[over]] = True
         stand = (np.isfinite(top) & ~covered).reshape(shape)
-        if stand.sum() * cell_m * cell_m < MIN_LEVEL_AREA_M2:
+        bound = float(stand.sum()) * cell_m * cell_m  # the region's area is at most this
+        if bound >= MIN_LEVEL_AREA_M2:
+            cands.append((bound, zc, top.reshape(shape), covered.reshape(shape), stand))
+    zlo, zhi = tri[..., 2].min(1), tri[..., 2].max(1)
+    kept: list[FloorLevel] = []
+    # the largest first: a candidate a storey's height from a larger level is skipped before
+    # its (costly) obstruction mask is drawn
+    for bound, zc, top, covered, stand in sorted(cands, key=lambda c: (-c[0], c[1])):
+        if any(abs(zc - k.z) < STOREY_M - FLOOR_TOL_M and k.area_m2 >= bound for k in kept):
             continue
         z0, z1 = zc + BAND_M[0], zc + BAND_M[1]
-        zlo, zhi = tri[..., 2].min(1), tri[..., 2].max(1)
-        band = tri[(zhi > z0) & (zlo < z1)]
-        poly, count = clip_to_slab(band, z0, z1)
+        poly, count = clip_to_slab(tri[(zhi > z0) & (zlo < z1)], z0, z1)
         obstructed = near_mask(spec, poly, count, 0.5 * cell_m, strict=False)
         labels, n = ndimage.label(stand & ~obstructed, structure=EIGHT)
         if n == 0:
             continue
-        sizes = np.bincount(labels.ravel())[1:]
-        region = labels == int(np.argmax(sizes)) + 1
+        region = labels == int(np.argmax(np.bincount(labels.ravel())[1:])) + 1
         area = float(region.sum()) * cell_m * cell_m
-        if area < MIN_LEVEL_AREA_M2:
-            continue
         ring = ndimage.binary_dilation(region, structure=EIGHT) & ~region
-        enclosed = float((obstructed | covered.reshape(shape))[ring].mean()) if ring.any() else 0.0
-        if enclosed < MIN_ENCLOSED:
+        enclosed = float((obstructed | covered)[ring].mean()) if ring.any() else 0.0
+        if area < MIN_LEVEL_AREA_M2 or enclosed < MIN_ENCLOSED:
             continue
-        found.append(FloorLevel(float(np.median(top.reshape(shape)[region])), area, enclosed))
-    kept: list[FloorLevel] = []
-    for f in sorted(found, key=lambda f: (-f.area_m2, f.z)):
-        if all(abs(f.z - k.z) >= STOREY_M for k in kept):
-            kept.append(f)
+        f = FloorLevel(float(np.median(top[region])), area, enclosed)
+        if all(abs(f.z - k.z) >= STOREY_M or f.area_m2 > k.area_m2 for k in kept):
+            kept = [k for k in kept if abs(f.z - k.z) >= STOREY_M] + [f]
     return sorted(kept, key=lambda f: f.z)
 
 
