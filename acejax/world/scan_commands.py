@@ -6,7 +6,8 @@ scene folder (``00002-S2ab``, its mesh found as :mod:`acejax.world.scene_files` 
 a folder and stem (``scans/val/S2ab``). Heights are in the loaded, z-up frame (a GLB's y).
 
 describe prints one JSON object: the floor levels (:mod:`acejax.world.mesh_levels`; floor z,
-slab area, navigable area of the largest reachable component), the instances per category
+slab area, navigable area of the largest reachable component; none where the scan has no
+floor level, e.g. a z-up file read as y-up: see its bounds), the instances per category
 (names through :func:`~acejax.world.category_names.canonical_category`), the names the
 vocabulary does not know with their counts, and the support relations the geometry gives
 (:mod:`acejax.world.mesh_support`). render writes, for one level, the top-down navigable grid
@@ -33,6 +34,7 @@ from acejax.world.category_names import STRUCTURE, canonical_category
 from acejax.world.mesh import SceneFileError, SceneMesh
 from acejax.world.mesh_levels import MIN_LEVEL_AREA_M2, FloorLevel, floor_levels
 from acejax.world.mesh_scene import MeshLevel, MeshSceneSource
+from acejax.world.mesh_support import support_ids
 from acejax.world.scene_files import SceneFiles, find_scene_files, scene_files, scene_stems
 from acejax.world.vocab import CATEGORY_NAMES
 
@@ -77,16 +79,15 @@ def describe_scan(mesh: SceneMesh) -> dict:
     raw = {i: str((mesh.instances.get(i) or {}).get("category", "") or "") for i in ids}
     cats = Counter(canonical_category(r) for r in raw.values() if r)
     unknown = {c: n for c, n in sorted(cats.items()) if c not in KNOWN}
-    levels, records = [], []
-    for k, lv in enumerate(_levels(mesh)):
-        lvl = _level(mesh, lv, k)
-        records.append(lvl.house)
+    levels = []
+    for k, lv in enumerate(floor_levels(mesh.vertices, mesh.faces)):
+        nav = _level(mesh, lv, k).nav
         levels.append({"level": k, "floor_z": round(lv.z, 3), "slab_area_m2": round(lv.area_m2, 2),
-                       "navigable_area_m2": round(lvl.nav.reachable_area_m2, 2),
+                       "navigable_area_m2": round(nav.reachable_area_m2, 2),
                        "enclosed": round(lv.enclosed, 3)})
-    house = records[0]  # supports do not depend on the level's shift
-    on = Counter(f"{o.category} on {house.instances[o.support_id].category}"
-                 for o in house.instances if o.support_id >= 0)
+    named = {i: canonical_category(r) for i, r in raw.items() if r}
+    on = Counter(f"{named[a]} on {named[b]}"
+                 for a, b in support_ids(mesh.vertices, mesh.faces, fi, named).items())
     lo, hi = mesh.vertices.min(0), mesh.vertices.max(0)
     return {
         "scene": mesh.source,

@@ -137,6 +137,15 @@ def test_describe_a_scan(hm3d_scan, capsys):
         run(["describe", "--scene", "nowhere/S2ab"], capsys)
 
 
+def test_describe_a_scan_without_a_floor(tmp_path, capsys):
+    import trimesh
+    trimesh.creation.box((1.0, 1.0, 1.0)).export(tmp_path / "crate.obj")
+    rc, out = run(["describe", "--scene", str(tmp_path / "crate.obj")], capsys)
+    d = json.loads(out)
+    assert rc == 0 and d["levels"] == [] and d["num_instances"] == 0 and d["faces"] == 12
+    assert d["bounds"] == {"lo": [-0.5, -0.5, -0.5], "hi": [0.5, 0.5, 0.5]}
+
+
 def test_render_a_scan_level(hm3d_scan, tmp_path, capsys):
     rc, out = run(["render", "--scene", str(hm3d_scan / "S2ab.semantic.glb"), "--level", "1",
                    "--out", str(tmp_path), "--resolution", "24", "--views", "2",
