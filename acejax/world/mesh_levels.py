@@ -20,9 +20,11 @@ On a grid of ``cell_m`` cells over the mesh (file frame, z up):
 
 Of levels closer than ``STOREY_M`` in height, only the one with the larger region is kept: a
 bed top in a corner, enclosed on two sides, is not a storey above the floor it stands on
-(and a split level of a few steps is not simulated apart from its storey). Starts are matched to a level by the floor under them (the highest horizontal surface
-from ``START_PROBE_M`` above the start down): within ``FLOOR_TOL_M`` of a level's height, else
-the start is on no level and gets a reason. Host-side numpy.
+(and a split level of a few steps is not simulated apart from its storey).
+
+Starts are matched to a level by the floor under them (the highest horizontal surface from
+``START_PROBE_M`` above the start down): within ``FLOOR_TOL_M`` of a level's height, else the
+start is on no level and gets a reason. Host-side numpy.
 """
 
 from __future__ import annotations

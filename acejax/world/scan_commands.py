@@ -48,7 +48,7 @@ def resolve_scene(value: str) -> SceneFiles:
         return scene_files(p).check()
     if p.is_dir():
         return find_scene_files(p.name, p).check()
-    if p.parent.is_dir() and str(p.parent) not in ("", "."):
+    if p.parent.is_dir():
         return find_scene_files(p.name, p.parent).check()
     raise SceneFileError(f"{value}: no such mesh file or scene folder")
 
@@ -143,6 +143,7 @@ def render_main(args: argparse.Namespace) -> int:
     write_png(strip, view_strip(rgb, depth, inst))
     print(json.dumps({"topdown": top, "views": strip, "level": k,
                       "floor_z": round(levels[k].z, 3), "at": [round(float(v), 3) for v in at],
-                      "view_points": int(len(vps.xy)), "objects_seen_from": int((vps.count() > 0).sum()),
+                      "view_points": int(len(vps.xy)),
+                      "objects_seen_from": int((vps.count() > 0).sum()),
                       "resolution": args.resolution, "views_n": args.views}))
     return 0

@@ -27,7 +27,8 @@ def box_house(parts):
     lo = np.array([p[1] for p in parts], np.float32)
     hi = np.array([p[2] for p in parts], np.float32)
     k = len(parts)
-    insts = [Instance(id=i, category=c, room_id=-1, box_ids=(i,)) for i, (c, _, _) in enumerate(parts)]
+    insts = [Instance(id=i, category=c, room_id=-1, box_ids=(i,))
+             for i, (c, _, _) in enumerate(parts)]
     boxes = BoxSet(lo, hi, np.arange(k, dtype=np.int32), np.full((k, 3), 150, np.uint8))
     return House(-1, [], insts, boxes, (lo.min(0).astype(np.float64), hi.max(0).astype(np.float64)),
                  np.array([4.0, 3.0], np.float32), 0.0)

@@ -96,7 +96,8 @@ def _hm3d_pair(folder, parts, raw_names):
     v, f = boxes_to_triangles(lo, hi)
     colours = np.array([[(7 * k) % 256, (53 * k) % 256, 10 + k] for k in range(1, len(parts) + 1)],
                        np.uint8)
-    rgba = np.concatenate([np.repeat(colours, 8, 0), np.full((8 * len(parts), 1), 255, np.uint8)], 1)
+    alpha = np.full((8 * len(parts), 1), 255, np.uint8)
+    rgba = np.concatenate([np.repeat(colours, 8, 0), alpha], 1)
     m = trimesh.Trimesh((v.astype(np.float64) @ Z_TO_Y.T), f, vertex_colors=rgba, process=False)
     (folder / "S2ab.semantic.glb").write_bytes(m.export(file_type="glb"))
     lines = ["HM3D Semantic Annotations"] + [

@@ -41,6 +41,8 @@ def test_each_storey_gets_its_grid(two_storeys):
     lo, up = (MeshLevel(MeshSceneSource(m, np.array([[3.5, 2.0, z]])), extent_m=12.8)
               for z in (0.0, 3.0))
     assert (lo.floor_z, up.floor_z) == (0.0, 3.0)
+    # without starts, a scan's level is its lowest floor
+    assert MeshLevel(MeshSceneSource(m), extent_m=12.8).floor_z == 0.0
     assert up.mesh.vertices[:, 2].min() == pytest.approx(-3.1, abs=1e-5)
     # the same plan on both storeys: the same navigable cells
     assert np.array_equal(lo.nav.reachable, up.nav.reachable)

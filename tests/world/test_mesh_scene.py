@@ -31,9 +31,6 @@ def test_levels_from_the_mesh_and_starts_on_them(house):
     on, why = start_levels(mesh.vertices, mesh.faces, levels, starts)
     assert on.tolist() == [0, 1, 0, -1]
     assert why[:3] == ["", "", ""] and why[3] == "no floor under the start"
-    # without starts, a level is the lowest floor; with them, the one most starts are on
-    assert MeshLevel(MeshSceneSource(mesh), extent_m=EXTENT).floor_z == 0.0
-    assert MeshLevel(MeshSceneSource(mesh, starts[[1, 3]]), extent_m=EXTENT).floor_z == 3.0
 
 
 def test_upper_level_is_the_house_in_its_own_frame(house):

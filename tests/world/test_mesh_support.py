@@ -14,7 +14,8 @@ from .conftest import box_house
 
 def _supports(parts):
     m = house_mesh(box_house(parts))
-    return support_ids(m.vertices, m.faces, m.face_instance, {i: c for i, (c, _, _) in enumerate(parts)})
+    cats = {i: c for i, (c, _, _) in enumerate(parts)}
+    return support_ids(m.vertices, m.faces, m.face_instance, cats)
 
 
 TABLE = ("table", (0.0, 0.0, 0.0), (1.0, 1.0, 0.5))  # top at 0.5
@@ -49,7 +50,8 @@ def test_procedural_supports_are_recovered(house):
     support the generator set, and no other."""
     m = house_mesh(house)
     bare = SceneMesh(m.vertices, m.faces, m.face_instance, m.face_rgb,
-                     {k: {a: v for a, v in d.items() if a != "support_id"} for k, d in m.instances.items()})
+                     {k: {a: v for a, v in d.items() if a != "support_id"}
+                      for k, d in m.instances.items()})
     lvl = MeshLevel(MeshSceneSource(bare, np.array([[*house.start_xy, 0.0]])), extent_m=25.6)
     want = [i.support_id for i in house.instances]
     assert sum(s >= 0 for s in want) > 20
@@ -61,7 +63,8 @@ def test_procedural_supports_are_recovered(house):
 
 def test_tv_on_the_tv_stand_of_a_scan(two_storeys):
     m = house_mesh(two_storeys)
-    bare = dataclasses.replace(m, instances={k: {"category": d["category"]} for k, d in m.instances.items()})
+    bare = dataclasses.replace(m, instances={k: {"category": d["category"]}
+                                             for k, d in m.instances.items()})
     lvl = MeshLevel(MeshSceneSource(bare, np.array([[3.5, 2.0, 0.0]])), extent_m=12.8)
     cat = {i.id: i.category for i in lvl.house.instances}
     sup = {cat[i.id]: cat.get(i.support_id) for i in lvl.house.instances if i.support_id >= 0}
