@@ -45,6 +45,28 @@ def test_stacked_objects_rest_on_the_one_below():
     assert _supports(parts) == {1: 0, 2: 1}
 
 
+def test_the_unseen_top_under_an_object_counts():
+    """As a scan has it: the tv stand's top is a ring round the tv (nothing under the tv, no
+    underside), the tv's own bottom is missing too."""
+    from acejax.world.mesh import boxes_to_triangles
+
+    ring = [((0.0, 0.0, 0.45), (1.2, 0.1, 0.5)), ((0.0, 0.3, 0.45), (1.2, 0.4, 0.5)),
+            ((0.0, 0.1, 0.45), (0.2, 0.3, 0.5)), ((1.0, 0.1, 0.45), (1.2, 0.3, 0.5)),
+            ((0.0, 0.0, 0.0), (0.05, 0.05, 0.45))]  # one leg
+    tv = [((0.2, 0.1, 0.51), (1.0, 0.3, 1.0))]
+    parts = ring + tv
+    v, f = boxes_to_triangles(np.array([b[0] for b in parts]), np.array([b[1] for b in parts]))
+    fi = np.repeat(np.array([1] * len(ring) + [2], np.int32), 12)
+    keep = np.ones(len(f), bool)
+    keep[-12:] &= ~np.all(v[f[-12:]][..., 2] < 0.52, axis=1)  # the tv seen from above only
+    cats = {1: "tv stand", 2: "tv"}
+    assert support_ids(v, f[keep], fi[keep], cats) == {2: 1}
+    # lifted 5 cm off the stand it floats
+    v2 = v.copy()
+    v2[-8:, 2] += 0.04
+    assert support_ids(v2, f[keep], fi[keep], cats) == {}
+
+
 def test_procedural_supports_are_recovered(house):
     """A procedural house's mesh without its support attributes: the geometry gives every
     support the generator set, and no other."""
