@@ -43,8 +43,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     r.add_argument("--level", type=int, default=0,
                    help="--scene: the floor level to render, 0 the lowest (default 0)")
     r.add_argument("--at", type=float, nargs=2, metavar=("X", "Y"), default=None,
-                   help="--scene: view from this xy (the file's frame, z up; default the "
-                   "reachable cell farthest from obstacles)")
+                   help="--scene: view from this xy, in the loaded z-up frame of describe's "
+                   "bounds (a GLB's x and -z); default the reachable cell farthest from obstacles")
     r.add_argument("--resolution", type=int, default=256, help="egocentric view size in pixels (default 256)")
     r.add_argument("--views", type=int, default=4, help="views of the panoramic capture (default 4)")
     r.add_argument("--px-per-m", type=float, default=40.0, help="top-down map scale (default 40 px/m)")

@@ -3,7 +3,8 @@ FILE --out DIR``.
 
 FILE is a mesh file (GLB/PLY/OBJ; a ``.semantic.glb`` picks up its ``.semantic.txt``), an HM3D
 scene folder (``00002-S2ab``, its mesh found as :mod:`acejax.world.scene_files` finds one), or
-a folder and stem (``scans/val/S2ab``). Heights are in the loaded, z-up frame (a GLB's y).
+a folder and stem (``scans/val/S2ab``). Positions are in the loaded, z-up frame: a y-up
+GLB's (x, y, z) is (x, -z, y) there, so a level's floor z is the file's y.
 
 describe prints one JSON object: the floor levels (:mod:`acejax.world.mesh_levels`; floor z,
 slab area, navigable area of the largest reachable component; none where the scan has no
