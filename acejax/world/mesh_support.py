@@ -16,7 +16,8 @@ Object A rests on object B when
 Of several such B, the one covering most of A's footprint. Footprints and surfaces are
 rasterised on a ``cell_m`` grid: the cells whose centres lie under an instance's triangles
 (footprint) and under its near-horizontal triangles, with their heights (surfaces).
-Vectorised numpy over (triangle, cell) pairs, a loop over instances for their hulls;
+Vectorised numpy over (triangle, cell) pairs; loops over instances (hulls) and over the pairs
+in contact (overlap);
 host-side, once per scene.
 """
 
