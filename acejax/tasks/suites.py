@@ -34,8 +34,8 @@ from acejax.tasks.loaders import (EpisodeFileError, load_aeqa, parse_goat_scene,
 from acejax.tasks.navigation import goat_scene, instance_id_of, ovon_episodes
 from acejax.world.category_names import canonical_category, describe_unknown, unknown_names
 from acejax.world.mesh_navgrid import SNAP_M
-from acejax.world.mesh_scene import (MeshSceneSource, group_levels, start_floor_heights,
-                                     to_level_frame)
+from acejax.world.mesh_levels import floor_levels, start_levels
+from acejax.world.mesh_scene import MeshSceneSource, to_level_frame
 from acejax.world.scene_files import SceneFiles, find_scene_files, scene_files
 
 
@@ -407,7 +407,8 @@ def suite_from_files(episode_paths, scene_dir=None, scenes=None,
     ``house-<seed>`` with no file are procedural houses. Every file is checked to exist before
     any is loaded: a scene without a file, or a file that cannot be read, refuses the run. A
     scan whose episodes start on several floors becomes one scene per level, keyed
-    ``<scene>:L<k>`` (k = 0 the lowest); episodes move into their level's frame
+    ``<scene>:L<k>`` (k counts the scan's floor levels from the lowest,
+    ``acejax.world.mesh_levels``); episodes move into their level's frame
     (``acejax.world.mesh_scene``).
 
     An episode that cannot be simulated is left out, not the run: ``Suite.dropped`` holds one
@@ -417,11 +418,11 @@ def suite_from_files(episode_paths, scene_dir=None, scenes=None,
     ("toilet_999"), or one the scan calls something else ("toilet_5" where instance 5 is a
     bed; names compared in the vocabulary's names, :mod:`acejax.world.category_names`; an
     instance the scan leaves unnamed takes the goal's name, and two goals may not name it
-    differently); no floor under the start; a start farther than 0.5 m from any navigable
-    cell. A GOAT episode with one such goal is left out whole (its subtasks run as one
-    sequence). When nothing is left, :class:`NoEpisodeError` carries the lines.
-    ``Suite.notes`` holds one line per episode or annotation file that uses names outside the
-    vocabulary, with their counts.
+    differently); a start on no floor level of the scan (no floor under it, or on
+    furniture); a start farther than 0.5 m from any navigable cell. A GOAT episode with one
+    such goal is left out whole (its subtasks run as one sequence). When nothing is left,
+    :class:`NoEpisodeError` carries the lines. ``Suite.notes`` holds one line per episode or
+    annotation file that uses names outside the vocabulary, with their counts.
     """
     tagged = _read_files(episode_paths)
     tasks = [(t, e) for t, e, _ in tagged]
@@ -478,15 +479,18 @@ def suite_from_files(episode_paths, scene_dir=None, scenes=None,
         if not mine:
             continue
         starts = np.stack([np.asarray(e.start_position, np.float64) for _, e in mine])
-        level, heights = group_levels(start_floor_heights(mesh, starts))
-        for k, z in enumerate(heights):
-            lkey = key if len(heights) == 1 else f"{key}:L{k}"
+        levels = floor_levels(mesh.vertices, mesh.faces)
+        level, why = start_levels(mesh.vertices, mesh.faces, levels, starts)
+        used = sorted(set(level[level >= 0].tolist()))
+        for k in used:  # keys L<k> count the scan's floor levels from the lowest
+            lkey = key if len(used) == 1 else f"{key}:L{k}"
+            z = levels[k].z
             members = [m for m, lv in zip(mine, level) if lv == k]
-            sources[lkey] = MeshSceneSource(mesh, starts[level == k], float(z), cats)
-            placed += [(t, _into_level(e, lkey, float(z)), e) for t, e in members]
-        dropped += [left_out(t, e, f"no floor under the start {_file_position(e.start_position)}"
-                             " (the file's frame)")
-                    for (t, e), lv in zip(mine, level) if lv < 0]
+            sources[lkey] = MeshSceneSource(mesh, starts[level == k], z, cats)
+            placed += [(t, _into_level(e, lkey, z), e) for t, e in members]
+        dropped += [left_out(t, e, f"{w} (start at {_file_position(e.start_position)} in "
+                                   "the file's frame)")
+                    for (t, e), lv, w in zip(mine, level, why) if lv < 0]
     name = ", ".join(str(p) for p in episode_paths)
     if not placed:
         raise _nothing_left(name, dropped, notes)

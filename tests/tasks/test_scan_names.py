@@ -3,7 +3,7 @@
 vocabulary are listed once per file with counts, and each episode a scan cannot hold is left
 out with one line naming the file, the episode and why (positions in the file's frame).
 
-The scan is built here: a floor and five boxes as an HM3D ``<stem>.semantic.glb`` (instance
+The scan is built here: a walled floor and five boxes as an HM3D ``<stem>.semantic.glb`` (instance
 colours per vertex, y-up) with its ``<stem>.semantic.txt`` (ids from 1, as HM3D numbers them).
 """
 
@@ -36,6 +36,11 @@ BOXES = {  # id: (raw category, lo, hi), acejax z-up metres; no id 2, none is 0
     5: ("bed", (1, 1, 0), (3, 2.6, 0.5)),
     6: ("shower dial", (3.0, -3.0, 1.2), (3.1, -2.9, 1.3)),
     7: ("Shower_Dial", (3.0, -2.0, 1.2), (3.1, -1.9, 1.3)),
+    # walls round the floor: a floor level is an enclosed slab (acejax.world.mesh_levels)
+    8: ("wall", (-4.1, -4.1, 0), (4.1, -4.0, 2.5)),
+    9: ("wall", (-4.1, 4.0, 0), (4.1, 4.1, 2.5)),
+    10: ("wall", (-4.1, -4.0, 0), (-4.0, 4.0, 2.5)),
+    11: ("wall", (4.0, -4.0, 0), (4.1, 4.0, 2.5)),
 }
 START = [0.5, 0.0, 0.5]  # Habitat y-up: acejax (0.5, -0.5, 0), on the floor, clear
 
@@ -137,7 +142,8 @@ def test_semantic_txt_names_resolve_and_skipped_ids_are_no_objects(tmp_path):
     level = MeshLevel(MeshSceneSource(mesh, np.array([[0.5, -0.5, 0.0]])), extent_m=12.0)
     cats = {o.id: o.category for o in level.house.instances}
     assert cats == {0: "", 1: "floor", 2: "", 3: "toilet", 4: "sofa", 5: "bed",
-                    6: "shower dial", 7: "shower dial"}
+                    6: "shower dial", 7: "shower dial", 8: "wall", 9: "wall", 10: "wall",
+                    11: "wall"}
     # ids 0 and 2 only hold the record's places (instances[i] is id i): no objects
     assert sorted(o.id for o in level.house.objects) == [3, 4, 5, 6, 7]
 
@@ -180,7 +186,8 @@ def test_goals_the_scan_cannot_hold_are_left_out_one_line_each(scan, tmp_path):
             f"{ovon}: ovon {KEY}/5: goal 0: object id 'couch4' is not of the form "
             "<category>_<instance id>",
             # the file's own y-up frame, as written there (acejax's z-up would be [40, 3, 0])
-            f"{ovon}: ovon {KEY}/6: no floor under the start [40.0, 0.0, -3.0] (the file's frame)",
+            f"{ovon}: ovon {KEY}/6: no floor under the start (start at [40.0, 0.0, -3.0] in the "
+            "file's frame)",
         ]
         assert [e.episode_id for e in suite.ovon] == ["0", "2", "4"]
         assert [e.goals[0].category for e in suite.ovon] == ["sofa", "bed", "shower dial"]
