@@ -4,7 +4,9 @@
 Views may look at different meshes: view n casts into the mesh of scene ``view_scene[n]``.
 Mesh ids are 64-bit pointers, which JAX's default 32-bit mode cannot carry as an array, so they
 travel as pairs of uint32 ``(hi, lo)`` and the kernel rebuilds ``(hi << 32) | lo``.
-Rays have unit camera-frame z, so the hit parameter ``t`` is the z-depth.
+Rays have unit camera-frame z, so the hit parameter ``t`` is the z-depth. The hit's barycentric
+weights ``(u, v)`` of its face's corners 0 and 1 (corner 2 weighs ``1 - u - v``) come back too,
+for texture look-ups on the JAX side (``acejax.render.mesh``).
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ def raycast_views(
     depth: wp.array3d(dtype=wp.float32),  # [N, H, W] out: z-depth, 0 where no hit
     face: wp.array3d(dtype=wp.int32),  # [N, H, W] out: face index in its mesh, -1 where none
     normal: wp.array3d(dtype=wp.vec3),  # [N, H, W] out: unit face normal (winding order)
+    bary: wp.array3d(dtype=wp.vec2),  # [N, H, W] out: barycentric weights of corners 0, 1
 ):
     n, v, u = wp.tid()
     s = view_scene[n]
@@ -41,15 +44,17 @@ def raycast_views(
         depth[n, v, u] = q.t
         face[n, v, u] = q.face
         normal[n, v, u] = q.normal
+        bary[n, v, u] = wp.vec2(q.u, q.v)
     else:
         depth[n, v, u] = 0.0
         face[n, v, u] = -1
         normal[n, v, u] = wp.vec3(0.0, 0.0, 0.0)
+        bary[n, v, u] = wp.vec2(0.0, 0.0)
 
 
 @functools.cache
 def raycast_views_jax():
     """``raycast_views`` as a JAX-callable (``warp.jax_kernel``); call it as
     ``f(mesh_ids, view_scene, T_c2w, intr, max_t, launch_dims=(N, H, W))`` → (depth, face,
-    normal). Under ``jax.vmap`` every input is broadcast and the batch folds into N."""
-    return wp.jax_kernel(raycast_views, num_outputs=3, vmap_method="broadcast_all")
+    normal, bary). Under ``jax.vmap`` every input is broadcast and the batch folds into N."""
+    return wp.jax_kernel(raycast_views, num_outputs=4, vmap_method="broadcast_all")

@@ -1,13 +1,21 @@
 """Warp BVH renderer for triangle meshes, callable from JAX (composes with ``jit`` and ``vmap``).
 
 Host side: :func:`pack_meshes` builds one ``wp.Mesh`` (a BVH) per scene and returns the
-device-side :class:`MeshScene` pytree: mesh ids plus per-face instance ids and colours of all
-scenes concatenated. The ``wp.Mesh`` objects stay alive in a module registry until
-:func:`release_meshes`, because the pytree only holds their ids (raw pointers).
+device-side :class:`MeshScene` pytree: mesh ids plus per-face instance ids, colours and
+texture coordinates of all scenes concatenated, and one texel atlas of all their texture
+images. The ``wp.Mesh`` objects stay alive in a module registry until :func:`release_meshes`,
+because the pytree only holds their ids (raw pointers).
 
 Device side: :func:`render_mesh` launches ``kernels.mesh_raycast.raycast_views`` through
-``warp.jax_kernel`` for all B·V views at once and shades the hits exactly like the box renderer
-(``acejax.render.shading``), so a box scene and its triangulation render the same picture.
+``warp.jax_kernel`` for all B·V views at once. Untextured faces are shaded exactly like the box
+renderer (``acejax.render.shading``), so a box scene and its triangulation render the same
+picture. A textured face shows its texel (nearest, :mod:`acejax.world.texture`) at the hit's
+UV as it is, unlit: scan textures carry the light they were photographed under (as Habitat
+shows HM3D), and lighting them again would darken them twice.
+
+The texture look-up is a JAX gather after the kernel, not part of it: ``jax_kernel``'s
+``broadcast_all`` vmap rule copies every input once per batch element, which is free for the
+[S, 2] mesh ids but would copy the whole texel atlas (hundreds of MB for a scan) per slot.
 """
 
 from __future__ import annotations
@@ -25,11 +33,13 @@ from acejax.render.camera import pixel_rays
 from acejax.render.renderer import check_render_args
 from acejax.render.shading import shade
 from acejax.render.types import Obs, SceneError
+from acejax.world.mesh import UNCOLOURED_RGB
+from acejax.world.texture import MeshTexture, texel_rowcol
 from acejax.world.types import BoxSet
 from kernels.mesh_raycast import raycast_views_jax
 
 MAX_DEPTH_M = 1.0e6  # the ray cast searches this far; scenes are far smaller
-UNCOLOURED_RGB = (160, 160, 160)  # base colour of meshes that carry no face colours
+MAX_TEXELS = 2**31 - 1  # texel offsets are int32 on the device
 
 
 @dataclass(frozen=True)
@@ -40,29 +50,41 @@ class TriangleMesh:
     faces:         [Nf, 3] int32 vertex indices.
     face_instance: [Nf] int32 instance id per face (-1: unlabelled).
     face_rgb:      [Nf, 3] uint8 base colour per face.
+    texture:       textures of its faces (``acejax.world.texture.MeshTexture``), or None.
     """
 
     vertices: np.ndarray
     faces: np.ndarray
     face_instance: np.ndarray
     face_rgb: np.ndarray
+    texture: MeshTexture | None = None
 
 
 @jax.tree_util.register_dataclass
 @dataclass(frozen=True)
 class MeshScene:
-    """S meshes on the device, by id, with their face labels concatenated (F faces in all).
+    """S meshes on the device, by id, with their face labels concatenated (F faces in all) and
+    the texture images of all of them in one flat atlas (I images, T texels; I, T >= 1: a bank
+    without textures holds one unused texel).
 
     mesh_ids:      [S, 2] uint32, (hi, lo) halves of each scene's ``wp.Mesh.id``.
     face_offset:   [S] int32, index of scene s's first face in the concatenated arrays.
     face_instance: [F] int32 instance id per face.
-    face_rgb:      [F, 3] uint8 base colour per face.
+    face_rgb:      [F, 3] uint8 base colour per face (untextured faces).
+    face_image:    [F] int32 atlas image per face, -1: untextured.
+    face_uv:       [F, 3, 2] float32 corner UVs (glTF convention, ``acejax.world.texture``).
+    image_info:    [I, 3] int32 (first texel in ``texels``, width, height) per image.
+    texels:        [T, 3] uint8 every image's texels, row-major, one image after the other.
     """
 
     mesh_ids: jax.Array
     face_offset: jax.Array
     face_instance: jax.Array
     face_rgb: jax.Array
+    face_image: jax.Array
+    face_uv: jax.Array
+    image_info: jax.Array
+    texels: jax.Array
 
     @property
     def num_scenes(self) -> int:
@@ -91,6 +113,22 @@ def _check_mesh(m: TriangleMesh, name: str) -> None:
     if m.face_rgb is not None and np.asarray(m.face_rgb).shape != (nf, 3):
         raise SceneError(f"{name}.face_rgb: expected shape ({nf}, 3), got "
                          f"{np.asarray(m.face_rgb).shape}")
+    t = getattr(m, "texture", None)
+    if t is not None:
+        if np.asarray(t.face_image).shape != (nf,):
+            raise SceneError(f"{name}.texture.face_image: expected shape ({nf},), got "
+                             f"{np.asarray(t.face_image).shape}")
+        if np.asarray(t.face_uv).shape != (nf, 3, 2):
+            raise SceneError(f"{name}.texture.face_uv: expected shape ({nf}, 3, 2), got "
+                             f"{np.asarray(t.face_uv).shape}")
+        fi = np.asarray(t.face_image)
+        if fi.max(initial=-1) >= len(t.images) or fi.min(initial=0) < -1:
+            raise SceneError(f"{name}.texture.face_image: image index out of range "
+                             f"[-1, {len(t.images)})")
+        for k, im in enumerate(t.images):
+            if im.ndim != 3 or im.shape[2] != 3 or im.dtype != np.uint8 or im.size == 0:
+                raise SceneError(f"{name}.texture.images[{k}]: expected [h>0, w>0, 3] uint8, "
+                                 f"got {im.shape} {im.dtype}")
 
 
 def default_warp_device() -> str:
@@ -102,9 +140,9 @@ def pack_meshes(meshes: list[TriangleMesh], device: str | None = None) -> MeshSc
     """Build a BVH per mesh on Warp ``device`` (default: JAX's backend) and pack them into one
     ``MeshScene`` (scene s = ``meshes[s]``). Call :func:`release_meshes` when done.
 
-    Any object with the four fields of :class:`TriangleMesh` will do (e.g. the
+    Any object with the fields of :class:`TriangleMesh` will do (e.g. the
     ``acejax.world.mesh.SceneMesh`` of a loaded GLB/PLY/OBJ); a ``face_rgb`` of None renders as
-    ``UNCOLOURED_RGB``."""
+    ``UNCOLOURED_RGB``, a missing ``texture`` as untextured."""
     if len(meshes) == 0:
         raise SceneError("pack_meshes: meshes is empty")
     for s, m in enumerate(meshes):
@@ -112,6 +150,7 @@ def pack_meshes(meshes: list[TriangleMesh], device: str | None = None) -> MeshSc
     device = device or default_warp_device()
     ids, offsets, inst, rgb = [], [], [], []
     total = 0
+    atlas = _pack_textures(meshes)
     for m in meshes:
         points = wp.array(np.asarray(m.vertices, np.float32), dtype=wp.vec3, device=device)
         indices = wp.array(np.asarray(m.faces, np.int32).reshape(-1), dtype=wp.int32,
@@ -128,7 +167,37 @@ def pack_meshes(meshes: list[TriangleMesh], device: str | None = None) -> MeshSc
     return MeshScene(mesh_ids=jnp.asarray(np.array(ids, np.uint32)),
                      face_offset=jnp.asarray(np.array(offsets, np.int32)),
                      face_instance=jnp.asarray(np.concatenate(inst)),
-                     face_rgb=jnp.asarray(np.concatenate(rgb)))
+                     face_rgb=jnp.asarray(np.concatenate(rgb)),
+                     **{k: jnp.asarray(a) for k, a in atlas.items()})
+
+
+def _pack_textures(meshes) -> dict[str, np.ndarray]:
+    """face_image, face_uv, image_info, texels of :class:`MeshScene` for ``meshes`` (every
+    image once, in mesh order; image indices made global)."""
+    face_image, face_uv, info, texels = [], [], [], []
+    n_images = n_texels = 0
+    for m in meshes:
+        t, nf = getattr(m, "texture", None), len(m.faces)
+        if t is None:
+            face_image.append(np.full(nf, -1, np.int32))
+            face_uv.append(np.zeros((nf, 3, 2), np.float32))
+            continue
+        fi = np.asarray(t.face_image, np.int32)
+        face_image.append(np.where(fi >= 0, fi + n_images, -1).astype(np.int32))
+        face_uv.append(np.asarray(t.face_uv, np.float32))
+        for im in t.images:
+            h, w = im.shape[:2]
+            info.append([n_texels, w, h])
+            texels.append(np.ascontiguousarray(im, np.uint8).reshape(-1, 3))
+            n_texels += h * w
+        n_images += len(t.images)
+    if n_texels > MAX_TEXELS:
+        raise SceneError(f"pack_meshes: the scenes' textures hold {n_texels} texels, more than "
+                         f"{MAX_TEXELS} (int32 offsets); render fewer scenes per bank")
+    if not info:  # static shapes need one image; no face refers to it
+        info, texels = [[0, 1, 1]], [np.zeros((1, 3), np.uint8)]
+    return dict(face_image=np.concatenate(face_image), face_uv=np.concatenate(face_uv, 0),
+                image_info=np.asarray(info, np.int32), texels=np.concatenate(texels, 0))
 
 
 def _ids(scene: MeshScene) -> list[int]:
@@ -194,8 +263,8 @@ def _render_mesh(scene: MeshScene, scene_idx: jax.Array, T_c2w: jax.Array, K: ja
     T = T_c2w.astype(jnp.float32).reshape(N, 4, 4)
     view_scene = jnp.repeat(jnp.asarray(scene_idx, jnp.int32), V)
     intr = jnp.stack([K[:, 0, 0], K[:, 1, 1], K[:, 0, 2], K[:, 1, 2]], -1)
-    depth, face, normal = raycast_views_jax()(scene.mesh_ids, view_scene, T, intr, MAX_DEPTH_M,
-                                              launch_dims=(N, height, width))
+    depth, face, normal, bary = raycast_views_jax()(
+        scene.mesh_ids, view_scene, T, intr, MAX_DEPTH_M, launch_dims=(N, height, width))
     hit = face >= 0
     gface = jnp.where(hit, face + scene.face_offset[view_scene][:, None, None], 0)
     # Orient the winding normal towards the camera, as the box renderer does.
@@ -203,7 +272,21 @@ def _render_mesh(scene: MeshScene, scene_idx: jax.Array, T_c2w: jax.Array, K: ja
     facing = jnp.sum(normal * ray, -1, keepdims=True) > 0
     normal = jnp.where(facing, -normal, normal)
     rgb = shade(scene.face_rgb[gface], normal, depth, hit)
+    image = jnp.where(hit, scene.face_image[gface], -1)
+    rgb = jnp.where((image >= 0)[..., None], _texels_at(scene, gface, image, bary), rgb)
     instance = jnp.where(hit, scene.face_instance[gface], -1)
     unflat = lambda a: a.reshape((B, V) + a.shape[1:])
     return Obs(rgb=unflat(rgb), depth=unflat(depth), instance=unflat(instance), K=unflat(K),
                T_c2w=unflat(T))
+
+
+def _texels_at(scene: MeshScene, gface: jax.Array, image: jax.Array,
+               bary: jax.Array) -> jax.Array:
+    """[..., 3] uint8 nearest texel of faces ``gface`` [...] of atlas images ``image`` [...]
+    (-1 anywhere: a texel of image 0 that the caller discards) at barycentric weights ``bary``
+    [..., 2] of corners 0 and 1."""
+    w = jnp.stack([bary[..., 0], bary[..., 1], 1.0 - bary[..., 0] - bary[..., 1]], -1)
+    uv = jnp.einsum("...k,...kc->...c", w, scene.face_uv[gface])
+    first, width, height = jnp.moveaxis(scene.image_info[jnp.maximum(image, 0)], -1, 0)
+    row, col = texel_rowcol(uv, width, height, xp=jnp)
+    return scene.texels[first + row * width + col]

@@ -13,6 +13,15 @@ Conventions
   properties (``instance``, ``instance_id``, ``object_id``, ``objectId``, ``label``); and HM3D
   semantic meshes, whose per-vertex colours map to ids through the ``*.semantic.txt`` file given
   as ``semantic_txt``. Faces without a label get -1.
+- Textures: a textured GLB/GLTF (glTF base-colour textures, UV set 0) keeps its images and
+  per-corner UVs in ``SceneMesh.texture`` (:mod:`acejax.world.texture`), which the renderer
+  samples; each textured face's ``face_rgb`` is its texel at the face's UV centroid. That
+  is also how HM3DSem's semantic meshes, whose instance colours live in a texture atlas (one
+  constant-colour region per face), map to instance ids: the centroid texel is looked up in
+  the ``*.semantic.txt``; faces whose texels near their corners disagree with it are counted
+  and reported in a warning. A semantic mesh keeps no texture (its colours are labels, not
+  appearance). Images that cannot be decoded (e.g. Basis Universal / KTX2 textures, which
+  trimesh does not read) leave their faces untextured, with a warning naming the file.
 
 Errors: a missing, unreadable or malformed file raises :class:`SceneFileError` naming the file;
 exports write a temporary file next to the target and ``os.replace`` it, so a failed export
@@ -22,6 +31,7 @@ leaves nothing behind.
 from __future__ import annotations
 
 import json
+import logging
 import os
 import re
 import tempfile
@@ -29,10 +39,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from acejax.world.texture import MeshTexture, face_texels
 from acejax.world.types import House
+
+log = logging.getLogger(__name__)
 
 NODE_RE = re.compile(r"^instance_(\d+)$")
 PLY_LABEL_FIELDS = ("instance", "instance_id", "object_id", "objectId", "label")
+UNCOLOURED_RGB = (160, 160, 160)  # base colour of faces that carry no colour and no texture
 # world z-up -> glTF y-up, and back
 Z_TO_Y = np.array([[1, 0, 0], [0, 0, 1], [0, -1, 0]], np.float64)
 Y_TO_Z = Z_TO_Y.T
@@ -52,6 +66,7 @@ class SceneMesh:
     face_rgb:      [F, 3] uint8 colour per face, or None when the file has no colours.
     instances:     instance id -> attributes (category, room_id, ...) when the file carries them.
     source:        the file it came from ("" when built in memory).
+    texture:       its textures (:class:`~acejax.world.texture.MeshTexture`), or None.
     """
 
     vertices: np.ndarray
@@ -60,6 +75,7 @@ class SceneMesh:
     face_rgb: np.ndarray | None = None
     instances: dict[int, dict] = field(default_factory=dict)
     source: str = ""
+    texture: MeshTexture | None = None
 
     @property
     def num_faces(self) -> int:
@@ -146,6 +162,8 @@ def export_glb(house: House, path: str | os.PathLike) -> None:
 
 
 def _face_colors_from_vertices(mesh) -> np.ndarray | None:
+    """[F, 3] uint8 per-face colours of an untextured trimesh (face colours, the first corner's
+    vertex colour, or a texture-less material's main colour), None when it has none."""
     vis = mesh.visual
     try:
         if vis.kind == "face":
@@ -155,9 +173,47 @@ def _face_colors_from_vertices(mesh) -> np.ndarray | None:
         if vis.kind == "vertex":
             vc = np.asarray(vis.vertex_colors, np.uint8)[:, :3]
             return vc[np.asarray(mesh.faces)[:, 0]]
-    except Exception:  # a texture without an image, etc.: no colours
+    except Exception:  # a material trimesh cannot turn into colours: no colours
         return None
     return None
+
+
+def _base_color_image(vis) -> np.ndarray | None:
+    """The [h, w, 3] uint8 base-colour image of a textured trimesh visual (times the material's
+    base colour factor), None when it has no decodable image."""
+    mat = getattr(vis, "material", None)
+    img = getattr(mat, "baseColorTexture", None)
+    if img is None:
+        img = getattr(mat, "image", None)  # SimpleMaterial (OBJ/MTL-style)
+    if img is None:
+        return None
+    rgb = np.asarray(img.convert("RGB"), np.uint8)
+    factor = getattr(mat, "baseColorFactor", None)
+    if factor is not None and np.any(np.asarray(factor)[:3] < 255):
+        f = np.asarray(factor, np.float64)[:3] / 255.0
+        rgb = np.clip(np.round(rgb * f), 0, 255).astype(np.uint8)
+    return np.ascontiguousarray(rgb)
+
+
+def _texture_of(geom, images: list, image_index: dict) -> tuple[np.ndarray, np.ndarray] | None:
+    """(face_image [f] int32, face_uv [f, 3, 2] float32 glTF UVs) of a textured trimesh, adding
+    its image to ``images`` (one entry per material image); None when it has no texture."""
+    vis = geom.visual
+    if getattr(vis, "kind", None) != "texture" or getattr(vis, "uv", None) is None:
+        return None
+    mat = getattr(vis, "material", None)
+    key = id(mat)
+    if key not in image_index:
+        img = _base_color_image(vis)
+        image_index[key] = -1 if img is None else len(images)
+        if img is not None:
+            images.append(img)
+    k = image_index[key]
+    if k < 0:
+        return None
+    uv = np.asarray(vis.uv, np.float32)[np.asarray(geom.faces)]  # [f, 3, 2], trimesh: v up
+    uv[..., 1] = 1.0 - uv[..., 1]  # trimesh flips glTF's v on load; back to glTF's
+    return np.full(len(geom.faces), k, np.int32), uv
 
 
 def read_semantic_txt(path: str | os.PathLike) -> dict[tuple[int, int, int], tuple[int, str]]:
@@ -239,7 +295,8 @@ def load_scene_mesh(path: str | os.PathLike, up: str = "auto",
     """Load a GLB/GLTF, PLY or OBJ file as a z-up :class:`SceneMesh` (see the module docstring).
 
     up: "auto" (GLB/GLTF are y-up, PLY/OBJ z-up), "y" (convert from y-up) or "z" (as stored).
-    semantic_txt: an HM3D semantic annotation file mapping vertex colours to instance ids.
+    semantic_txt: an HM3D semantic annotation file mapping the mesh's colours (per vertex, per
+    face, or texels of a semantic texture atlas) to instance ids.
     """
     path = os.fspath(path)
     if up not in ("auto", "y", "z"):
@@ -250,13 +307,14 @@ def load_scene_mesh(path: str | os.PathLike, up: str = "auto",
     if ext not in (".glb", ".gltf", ".ply", ".obj"):
         raise SceneFileError(f"{path}: unsupported mesh format {ext!r} (expected .glb, .gltf, .ply or .obj)")
     instances: dict[int, dict] = {}
+    texture = None
     if ext == ".obj":
         v, f, names, vrgb = _parse_obj(path)
         labels = np.array([_label_of(n) for n in names], np.int32)
         rgb = vrgb[f[:, 0]] if vrgb is not None and len(f) else None
         stored_up = "z"
     else:
-        v, f, labels, rgb, instances, stored_up = _load_trimesh(path, ext)
+        v, f, labels, rgb, instances, stored_up, texture = _load_trimesh(path, ext)
     if len(f) == 0 or len(v) == 0:
         raise SceneFileError(f"{path}: the mesh has no triangles")
     if f.min() < 0 or f.max() >= len(v):
@@ -265,15 +323,33 @@ def load_scene_mesh(path: str | os.PathLike, up: str = "auto",
         raise SceneFileError(f"{path}: non-finite vertex coordinates")
     if semantic_txt is not None:
         if rgb is None:
-            raise SceneFileError(f"{path}: no vertex colours to match against {os.fspath(semantic_txt)}")
+            raise SceneFileError(f"{path}: no vertex, face or texture colours to match against "
+                                 f"{os.fspath(semantic_txt)}")
         table = read_semantic_txt(semantic_txt)
+        if texture is not None:
+            _check_semantic_texels(path, texture)
+            texture = None  # instance colours are labels, not what a person sees
         keys = [tuple(int(c) for c in col) for col in rgb]
         labels = np.array([table.get(k, (-1, ""))[0] for k in keys], np.int32)
         instances = {iid: {"category": cat} for iid, cat in table.values()}
     target_up = stored_up if up == "auto" else up
     v = _convert_up(v, target_up)
     return SceneMesh(v.astype(np.float32), f.astype(np.int32), labels.astype(np.int32),
-                     None if rgb is None else rgb.astype(np.uint8), instances, path)
+                     None if rgb is None else rgb.astype(np.uint8), instances, path, texture)
+
+
+def _check_semantic_texels(path: str, texture: MeshTexture) -> None:
+    """Warn about textured faces of a semantic mesh whose texels near the corners differ from
+    the centroid's (the centroid's colour labels the face)."""
+    rows = np.flatnonzero(texture.face_image >= 0)
+    if not len(rows):
+        return
+    _, agree = face_texels(texture, rows)
+    bad = int((~agree).sum())
+    if bad:
+        log.warning("%s: %d of %d textured faces have texels of other colours near their "
+                    "corners than at their centroid; each is labelled by its centroid's "
+                    "colour", path, bad, len(rows))
 
 
 def _load_trimesh(path: str, ext: str):
@@ -285,6 +361,10 @@ def _load_trimesh(path: str, ext: str):
         raise SceneFileError(f"{path}: cannot read {ext[1:].upper()} file: {e}") from e
     meta = dict(getattr(loaded, "metadata", {}) or {})
     verts, faces, labels, colors = [], [], [], []
+    images: list[np.ndarray] = []
+    image_index: dict[int, int] = {}
+    face_image, face_uv = [], []
+    undecoded = 0
     have_rgb = True
     base = 0
     ply_labels = None
@@ -302,15 +382,29 @@ def _load_trimesh(path: str, ext: str):
         if ext == ".ply":
             ply_labels = _ply_face_labels(geom, len(f))
         labels.append(np.full(len(f), lab, np.int32) if ply_labels is None else ply_labels)
-        c = _face_colors_from_vertices(geom)
+        tex = _texture_of(geom, images, image_index)
+        if tex is None:
+            if getattr(geom.visual, "kind", None) == "texture" and \
+                    getattr(geom.visual, "uv", None) is not None:
+                undecoded += len(f)  # UVs, but no image that could be read
+            c = _face_colors_from_vertices(geom)
+            tex = (np.full(len(f), -1, np.int32), np.zeros((len(f), 3, 2), np.float32))
+        else:
+            c = np.zeros((len(f), 3), np.uint8)  # filled from the texture below
         if c is None:
             have_rgb = False
         colors.append(c)
+        face_image.append(tex[0])
+        face_uv.append(tex[1])
         verts.append(v)
         faces.append(f + base)
         base += len(v)
     if not faces:
         raise SceneFileError(f"{path}: the file holds no triangle geometry")
+    if undecoded:
+        log.warning("%s: %d faces have UVs but no base-colour image that could be decoded "
+                    "(Basis Universal / KTX2 textures are not read); they render untextured",
+                    path, undecoded)
     info = meta.get("acejax") if isinstance(meta.get("acejax"), dict) else {}
     stored_up = info.get("up", "y" if ext in (".glb", ".gltf") else "z")
     instances = {}
@@ -319,9 +413,20 @@ def _load_trimesh(path: str, ext: str):
             instances[int(k)] = dict(a)
         except (TypeError, ValueError) as e:
             raise SceneFileError(f"{path}: malformed acejax instance table entry {k!r}") from e
+    texture = None
+    if images:
+        texture = MeshTexture(tuple(images), np.concatenate(face_image),
+                              np.concatenate(face_uv, 0))
+        textured = np.flatnonzero(texture.face_image >= 0)
+        if not have_rgb:  # untextured parts without colours get the base grey
+            colors = [np.full((len(f), 3), UNCOLOURED_RGB, np.uint8) if c is None else c
+                      for c, f in zip(colors, face_image)]
+            have_rgb = True
     rgb = np.concatenate(colors, 0) if have_rgb else None
+    if texture is not None:
+        rgb[textured] = face_texels(texture, textured)[0]
     return (np.concatenate(verts, 0), np.concatenate(faces, 0), np.concatenate(labels, 0), rgb, instances,
-            stored_up)
+            stored_up, texture)
 
 
 def _ply_face_labels(geom, n_faces: int) -> np.ndarray | None:
