@@ -219,7 +219,7 @@ class MeshLevel:
         v = mesh.vertices.astype(np.float32, copy=True)
         v[:, 2] -= np.float32(floor_z)
         self.mesh = SceneMesh(v, mesh.faces, mesh.face_instance, mesh.face_rgb,
-                              dict(mesh.instances), mesh.source)
+                              dict(mesh.instances), mesh.source, mesh.texture)
         cats = {i: _category(i, mesh.instances, source.categories)
                 for i in set(np.unique(mesh.face_instance).tolist()) if i >= 0}
         fi = mesh.face_instance
