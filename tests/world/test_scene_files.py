@@ -18,7 +18,13 @@ def test_hm3d_layout_is_found(tmp_path):
     for name in ("Dd4bFSTQ8gi.basis.glb", "Dd4bFSTQ8gi.semantic.glb", "Dd4bFSTQ8gi.semantic.txt"):
         (d / name).write_bytes(b"x")
     f = find_scene_files("00824-Dd4bFSTQ8gi", tmp_path)  # two levels below
-    assert f == SceneFiles(d / "Dd4bFSTQ8gi.semantic.glb", d / "Dd4bFSTQ8gi.semantic.txt")
+    # labels from the semantic mesh, colour from the textured one beside it
+    assert f == SceneFiles(d / "Dd4bFSTQ8gi.semantic.glb", d / "Dd4bFSTQ8gi.semantic.txt",
+                           d / "Dd4bFSTQ8gi.basis.glb")
+    assert scene_files(d / "Dd4bFSTQ8gi.semantic.glb") == f
+    (d / "Dd4bFSTQ8gi.glb").write_bytes(b"x")  # HM3D's plain-texture GLB is preferred
+    assert find_scene_files("00824-Dd4bFSTQ8gi", tmp_path).render == d / "Dd4bFSTQ8gi.glb"
+    (d / "Dd4bFSTQ8gi.glb").unlink()
     (d / "Dd4bFSTQ8gi.semantic.txt").unlink()  # no annotations: the textured mesh
     basis = SceneFiles(d / "Dd4bFSTQ8gi.basis.glb")
     assert find_scene_files("Dd4bFSTQ8gi.basis.glb", tmp_path) == basis
@@ -36,6 +42,9 @@ def test_missing_files_are_named(tmp_path):
     (tmp_path / "a.semantic.glb").write_bytes(b"x")
     (tmp_path / "a.semantic.txt").write_text("1,FFFFFF,\"chair\",0\n")
     assert scene_files(tmp_path / "a.semantic.glb").semantic_txt == tmp_path / "a.semantic.txt"
+    assert scene_files(tmp_path / "a.semantic.glb").render is None  # no textured partner
+    with pytest.raises(SceneFileError, match=r"gone\.basis\.glb: no such file"):
+        SceneFiles(tmp_path / "a.semantic.glb", None, tmp_path / "gone.basis.glb").check()
 
 
 def test_corrupt_mesh_file_is_named(tmp_path):
