@@ -39,7 +39,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from acejax.world.texture import MeshTexture, face_texels
+from acejax.world.texture import CENTROID, MeshTexture, face_texels, sample_faces
 from acejax.world.types import House
 
 log = logging.getLogger(__name__)
@@ -424,7 +424,7 @@ def _load_trimesh(path: str, ext: str):
             have_rgb = True
     rgb = np.concatenate(colors, 0) if have_rgb else None
     if texture is not None:
-        rgb[textured] = face_texels(texture, textured)[0]
+        rgb[textured] = sample_faces(texture, textured, CENTROID)
     return (np.concatenate(verts, 0), np.concatenate(faces, 0), np.concatenate(labels, 0), rgb, instances,
             stored_up, texture)
 

@@ -35,14 +35,6 @@ class MeshTexture:
     face_image: np.ndarray
     face_uv: np.ndarray
 
-    @property
-    def num_texels(self) -> int:
-        return int(sum(im.shape[0] * im.shape[1] for im in self.images))
-
-    def take(self, rows: np.ndarray) -> "MeshTexture":
-        """The texture of faces ``rows`` (same images)."""
-        return MeshTexture(self.images, self.face_image[rows], self.face_uv[rows])
-
 
 def texel_rowcol(uv, width, height, xp=np):
     """(row, col) int32 of the texel that nearest sampling reads at ``uv`` [..., 2] in images of

@@ -238,6 +238,47 @@ def test_basis_and_semantic_meshes_render_aligned(tmp_path):
     assert np.mean(np.abs(ref["depth"] - obs["depth"]) < 1e-4) >= 0.99
 
 
+def test_textured_scenes_share_one_atlas_per_bank(tmp_path):
+    # Two textured scans (and an untextured one) in one bank: each renders its own texels,
+    # as it does packed alone, whatever precedes it in the atlas.
+    v, f = quad(**WALL)
+    write_glb(tmp_path / "a.glb", {"wall": textured(v, f, WALL_UV, checkerboard(4, 8))})
+    other = checkerboard(6, 3)[::-1].copy()
+    write_glb(tmp_path / "b.glb", {"wall": textured(v, f, WALL_UV[:, ::-1], other)})
+    a, b = load_scene_mesh(tmp_path / "a.glb"), load_scene_mesh(tmp_path / "b.glb")
+    plain = mesh_mod.TriangleMesh(a.vertices, a.faces, a.face_instance, a.face_rgb)
+    bank = mesh_mod.pack_meshes([plain, a, b])
+    assert bank.texels.shape == (4 * 8 + 6 * 3, 3)
+    np.testing.assert_array_equal(bank.image_info, [[0, 8, 4], [32, 3, 6]])
+    T = camera.camera_pose(jnp.zeros((3, 1, 2)), jnp.full((3, 1), 0.2), 1.5, -10.0)
+    try:
+        obs = mesh_mod.render_mesh(bank, jnp.arange(3, dtype=jnp.int32), T, K, W, H)
+    finally:
+        mesh_mod.release_meshes(bank)
+    for s, m in enumerate([plain, a, b]):
+        alone, _ = render_one(m, (0.0, 0.0), 0.2, -10.0)
+        np.testing.assert_array_equal(np.asarray(obs.rgb)[s, 0], alone["rgb"])
+    assert not np.array_equal(np.asarray(obs.rgb)[1, 0], np.asarray(obs.rgb)[2, 0])
+
+
+def test_pack_meshes_rejects_malformed_textures():
+    from acejax.render.types import SceneError
+    from acejax.world.texture import MeshTexture
+
+    v, f = quad(**WALL)
+    good = MeshTexture((checkerboard(2, 2),), np.zeros(2, np.int32), np.zeros((2, 3, 2), np.float32))
+    m = lambda t: mesh_mod.TriangleMesh(v.astype(np.float32), f.astype(np.int32),
+                                        np.zeros(2, np.int32), np.zeros((2, 3), np.uint8), t)
+    mesh_mod.release_meshes(mesh_mod.pack_meshes([m(good)]))
+    with pytest.raises(SceneError, match=r"meshes\[0\]\.texture\.face_image: image index"):
+        mesh_mod.pack_meshes([m(MeshTexture(good.images, np.array([0, 1], np.int32), good.face_uv))])
+    with pytest.raises(SceneError, match=r"meshes\[0\]\.texture\.face_uv: expected shape"):
+        mesh_mod.pack_meshes([m(MeshTexture(good.images, good.face_image, good.face_uv[:1]))])
+    with pytest.raises(SceneError, match=r"meshes\[0\]\.texture\.images\[0\]"):
+        mesh_mod.pack_meshes([m(MeshTexture((np.zeros((2, 2, 4), np.uint8),), good.face_image,
+                                            good.face_uv))])
+
+
 def test_warp_starts_silently_on_a_cpu_machine():
     # A fresh interpreter that imports the render kernels (as acejax.render.mesh does) and
     # launches a Warp kernel on the CPU: no greeting, no module-load line, no native "no CUDA
