@@ -284,8 +284,12 @@ def _texels_at(scene: MeshScene, gface: jax.Array, image: jax.Array,
                bary: jax.Array) -> jax.Array:
     """[..., 3] uint8 nearest texel of faces ``gface`` [...] of atlas images ``image`` [...]
     (-1 anywhere: a texel of image 0 that the caller discards) at barycentric weights ``bary``
-    [..., 2] of corners 0 and 1."""
+    [..., 2] of corners 0 and 1. The weights are clipped into the triangle first: a hit on an
+    edge may come back a rounding error outside it, and its UV would then wrap to the far side
+    of an atlas whose region touches the image border."""
     w = jnp.stack([bary[..., 0], bary[..., 1], 1.0 - bary[..., 0] - bary[..., 1]], -1)
+    w = jnp.clip(w, 0.0, 1.0)
+    w = w / jnp.sum(w, -1, keepdims=True)
     uv = jnp.einsum("...k,...kc->...c", w, scene.face_uv[gface])
     first, width, height = jnp.moveaxis(scene.image_info[jnp.maximum(image, 0)], -1, 0)
     row, col = texel_rowcol(uv, width, height, xp=jnp)

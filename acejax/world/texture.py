@@ -6,12 +6,12 @@ UVs follow glTF: ``(u, v)`` with the origin at the image's top-left texel corner
 row, v down the rows, wrapping (glTF's default REPEAT) outside [0, 1).
 
 Sampling is nearest-texel: texel (row, col) = (floor(v·h), floor(u·w)) of the wrapped uv. Why
-nearest and not bilinear: at the renders' resolutions a scan's texels are about as large as
-a pixel's footprint or smaller (HM3D: ~4 mm texels; a 90° camera 2 m from a wall with 512 px
-sees ~8 mm per pixel), so bilinear magnification changes little while minification aliasing
-would need mip-maps, not bilinear; nearest reads one texel instead of four, returns colours
-that exist in the texture (exact, testable), and is the only correct rule for texture-encoded
-instance colours, which must never be blended.
+nearest and not bilinear: the agent's views are small (a 90° camera with 512 px sees ~8 mm per
+pixel on a wall 2 m away, ~4 cm at 10 m), so a detailed scan's texels are mostly smaller than a
+pixel's footprint; there bilinear filtering changes little (minification aliasing would need
+mip-maps, which neither rule has), while nearest reads one texel instead of four, returns
+colours that exist in the texture (exact, testable), and is the only correct rule for
+texture-encoded instance colours, which must never be blended.
 """
 
 from __future__ import annotations
