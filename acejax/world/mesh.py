@@ -187,7 +187,10 @@ def _base_color_image(vis) -> np.ndarray | None:
         img = getattr(mat, "image", None)  # SimpleMaterial (OBJ/MTL-style)
     if img is None:
         return None
-    rgb = np.asarray(img.convert("RGB"), np.uint8)
+    try:
+        rgb = np.asarray(img.convert("RGB"), np.uint8)
+    except Exception:  # PIL decodes lazily: a corrupt image fails only here
+        return None
     factor = getattr(mat, "baseColorFactor", None)
     if factor is not None and np.any(np.asarray(factor)[:3] < 255):
         f = np.asarray(factor, np.float64)[:3] / 255.0
@@ -195,12 +198,16 @@ def _base_color_image(vis) -> np.ndarray | None:
     return np.ascontiguousarray(rgb)
 
 
-def _texture_of(geom, images: list, image_index: dict) -> tuple[np.ndarray, np.ndarray] | None:
-    """(face_image [f] int32, face_uv [f, 3, 2] float32 glTF UVs) of a textured trimesh, adding
-    its image to ``images`` (one entry per material image); None when it has no texture."""
+def _texture_of(path: str, geom, images: list,
+                image_index: dict) -> tuple[np.ndarray, np.ndarray] | None:
+    """(face_image [f] int32, face_uv [f, 3, 2] float32 glTF UVs) of a textured trimesh of file
+    ``path``, adding its image to ``images`` (one entry per material); None without texture."""
     vis = geom.visual
     if getattr(vis, "kind", None) != "texture" or getattr(vis, "uv", None) is None:
         return None
+    if len(vis.uv) != len(geom.vertices):
+        raise SceneFileError(f"{path}: {len(vis.uv)} texture coordinates for "
+                             f"{len(geom.vertices)} vertices")
     mat = getattr(vis, "material", None)
     key = id(mat)
     if key not in image_index:
@@ -382,7 +389,7 @@ def _load_trimesh(path: str, ext: str):
         if ext == ".ply":
             ply_labels = _ply_face_labels(geom, len(f))
         labels.append(np.full(len(f), lab, np.int32) if ply_labels is None else ply_labels)
-        tex = _texture_of(geom, images, image_index)
+        tex = _texture_of(path, geom, images, image_index)
         if tex is None:
             if getattr(geom.visual, "kind", None) == "texture" and \
                     getattr(geom.visual, "uv", None) is not None:
