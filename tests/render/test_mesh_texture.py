@@ -2,7 +2,6 @@
 here with trimesh; references are NumPy ray/plane intersections in UV space."""
 
 import logging
-import math
 import subprocess
 import sys
 from pathlib import Path

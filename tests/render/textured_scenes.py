@@ -7,8 +7,6 @@ acejax's sampler."""
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import trimesh
 from PIL import Image
@@ -93,7 +91,3 @@ def camera_rays(K: np.ndarray, T: np.ndarray, width: int, height: int):
 
 def hex_rgb(h: str) -> tuple[int, int, int]:
     return tuple(int(h[k:k + 2], 16) for k in (0, 2, 4))
-
-
-def yaw_towards(src, dst) -> float:
-    return math.atan2(dst[1] - src[1], dst[0] - src[0])
