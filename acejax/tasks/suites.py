@@ -504,6 +504,10 @@ def suite_from_files(episode_paths, scene_dir=None, scenes=None,
                                              f"(the file's frame) is {near:.2f} m from the "
                                              "navigable area"))
             continue
+        unseen = _unseen_goal(e, sc) if t != "eqa" and sc.level is not None else None
+        if unseen is not None:
+            dropped.append(left_out(t, read, unseen))
+            continue
         kept.append((t, e))
     if not kept:
         bank.close()
@@ -511,6 +515,19 @@ def suite_from_files(episode_paths, scene_dir=None, scenes=None,
     spec = SuiteSpec(f"episodes of {name}", budget_eqa=budget, budget_goal=budget)
     by = {kind: [e for t, e in kept if t == kind] for kind in ("eqa", "ovon", "goat")}
     return Suite(FILES_SUITE, spec, bank, by["eqa"], by["ovon"], by["goat"], dropped, notes)
+
+
+def _unseen_goal(e: NavEpisode, sc) -> str | None:
+    """Why a goal of ``e`` cannot be reached on its scan level ``sc``: no navigable cell of the
+    level sees any of its instances (it stands on another floor: levels have no stairs), or
+    None."""
+    for k, g in enumerate(e.goals):
+        ids = [instance_id_of(n) for n in g.instance_ids]
+        if not len(sc.view_point_cells(ids)):
+            return (f"goal {k}: no navigable cell of level {e.scene_id} sees "
+                    f"{', '.join(map(repr, g.instance_ids))} (on another floor, or out of "
+                    "sight of the floor); scan levels have no stairs")
+    return None
 
 
 def _nothing_left(name: str, dropped: list[str], notes: list[str]) -> NoEpisodeError:

@@ -126,11 +126,11 @@ def render_views(house: House, resolution: int, views: int, renderer: str = "box
 
         obs = render_panorama(render_boxes, pack_scenes([house.boxes]), pose, cam)
     else:
-        from acejax.render.mesh import TriangleMesh, pack_meshes, release_meshes, render_mesh
+        from acejax.render.mesh import pack_meshes, release_meshes, render_mesh
         from acejax.world.mesh import house_mesh
 
         m = house_mesh(house) if mesh is None else mesh
-        scene = pack_meshes([TriangleMesh(m.vertices, m.faces, m.face_instance, m.face_rgb)])
+        scene = pack_meshes([m])  # a SceneMesh, with its textures
         try:
             obs = render_panorama(render_mesh, scene, pose, cam)
             obs = type(obs)(*(np.asarray(x) for x in (obs.rgb, obs.depth, obs.instance, obs.K, obs.T_c2w)))

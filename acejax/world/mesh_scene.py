@@ -12,9 +12,10 @@ The level's frame
 
 Ground truth record (``MeshLevel.house``)
     ``instances[i]`` is instance id i (ids as the mesh labels faces, so goal names such as
-    "chair_42" keep pointing at their instance); its category is the one the episode files
-    give the instance (the benchmark's goal name), else the mesh's annotation mapped onto the
-    vocabulary (:mod:`acejax.world.category_names`), else "" (ids with no annotation). Colour and
+    "chair_42" keep pointing at their instance); its category is the mesh's annotation mapped
+    onto the vocabulary (:mod:`acejax.world.category_names`), else the name the episode files
+    give an instance the mesh leaves unnamed, else "" (ids with no annotation; file suites
+    leave out an episode whose goal names an annotated instance otherwise). Colour and
     state are kept where the file carries them; so is support (acejax's own exports), else
     it comes from the geometry (:mod:`acejax.world.mesh_support`: the object an instance's
     bottom rests on). Rooms are unknown (``rooms == []``, ``room_id == -1``). ``boxes``
@@ -66,7 +67,8 @@ class MeshSceneSource:
     level_z:    the level's floor height (file frame); None: the floor level
                 (:func:`~acejax.world.mesh_levels.floor_levels`) most starts are on, else
                 the lowest.
-    categories: instance id -> category given by the episode files (wins over the mesh's).
+    categories: instance id -> category the episode files give instances the mesh leaves
+        unnamed (the mesh's own names win).
     """
 
     mesh: SceneMesh
@@ -89,11 +91,9 @@ def geometry_digest(mesh: SceneMesh) -> str:
     return d.hexdigest()[:16]
 
 
-def _category(iid: int, attrs: Mapping[int, dict], override: Mapping[int, str]) -> str:
-    if iid in override:
-        return str(override[iid])
+def _category(iid: int, attrs: Mapping[int, dict], unnamed: Mapping[int, str]) -> str:
     raw = (attrs.get(iid) or {}).get("category")
-    return canonical_category(raw) if raw else ""
+    return canonical_category(raw) if raw else str(unnamed.get(iid, ""))
 
 
 def ground_truth_house(mesh: SceneMesh, categories: Mapping[int, str], bounds, start_xy,

@@ -13,7 +13,7 @@ import pytest
 from acejax.config import CameraConfig, SimConfig
 from acejax.run.commands import build_queue, jobs_for
 from acejax.run.driver import Evaluator, RunSettings
-from acejax.tasks.navigation import goat_scene, ovon_episodes, scene_key
+from acejax.tasks.navigation import goat_scene, instance_id_of, ovon_episodes, scene_key
 from acejax.tasks.suites import SuiteError, read_episode_files, suite_from_files
 from acejax.world.house import generate_house
 from acejax.world.mesh import SceneFileError, export_glb
@@ -149,12 +149,40 @@ def test_a_two_storey_scan_becomes_one_scene_per_level(tmp_path):
         e["tasks"] = [t for t in e["tasks"] if t[1] == "image"][:1] or e["tasks"][:1]
     hab = np.asarray(data["episodes"][1]["start_position"])
     data["episodes"][1]["start_position"] = (hab + [0, 3.0, 0]).tolist()  # y-up: 3 m higher
+
+    def raised(v):  # a goal's record moved onto the upper storey (ids + 1000, 3 m higher)
+        if isinstance(v, list):
+            return [raised(x) for x in v]
+        if not isinstance(v, dict):
+            return v
+        out = {k: raised(x) for k, x in v.items()}
+        if isinstance(out.get("position"), list) and len(out["position"]) == 3:
+            out["position"] = [out["position"][0], out["position"][1] + 3.0, out["position"][2]]
+        if isinstance(out.get("object_id"), str):
+            cat, i = out["object_id"].rsplit("_", 1)
+            out["object_id"] = f"{cat}_{int(i) + 1000}"
+        return out
+
+    for objs in data["goals"].values():
+        objs += raised(objs)
+    up_tasks = [list(t) for t in data["episodes"][1]["tasks"]]
+    for t in up_tasks:
+        if t[2] is not None:
+            cat, i = t[2].rsplit("_", 1)
+            t[2] = f"{cat}_{int(i) + 1000}"
+    # the upper start with its goal on the lower floor: left out (levels have no stairs)
+    data["episodes"].append({**data["episodes"][1], "episode_id": 99})
+    data["episodes"][1]["tasks"] = up_tasks
     (tmp_path / "T.json").write_text(json.dumps(data))
     suite = suite_from_files([tmp_path / "T.json"], scenes={"T.basis.glb": tmp_path / "T.obj"},
                              sim=SIM)
     try:
         assert suite.bank.keys == ["T.basis.glb:L0", "T.basis.glb:L1"]
         lo, hi = suite.goat
+        (why,) = suite.dropped
+        assert why.endswith("T.json: goat T.basis.glb/99: goal 0: no navigable cell of level "
+                            "T.basis.glb:L1 sees 'book_403' (on another floor, or out of sight "
+                            "of the floor); scan levels have no stairs")
         assert (lo.scene_id, hi.scene_id) == ("T.basis.glb:L0", "T.basis.glb:L1")
         assert abs(lo.start_position[2]) < 0.1 and abs(hi.start_position[2]) < 0.1
         assert suite.bank["T.basis.glb:L1"].level.floor_z == pytest.approx(3.0, abs=1e-5)
@@ -162,10 +190,12 @@ def test_a_two_storey_scan_becomes_one_scene_per_level(tmp_path):
             sc = suite.bank[ep.scene_id]
             assert sc.nav.reachable[tuple(sc.nav.spec.to_cell(sc.snap(ep.start_position[:2])))]
             g = ep.goals[0]
-            floor = float(house.bounds[0][2])  # the file's goal heights are above this
+            # the file's goal heights are above this floor (the upper goal's 3 m more)
+            floor = float(house.bounds[0][2]) + (3.0 if ep is hi else 0.0)
             if g.image_pose is not None:  # goal poses move with the level
                 want = floor + 1.25 - sc.level.floor_z
                 assert g.image_pose[0][2] == pytest.approx(want, abs=1e-4)
             np.testing.assert_allclose(g.view_points[:, 2], floor - sc.level.floor_z, atol=1e-4)
+            assert len(sc.view_point_cells([instance_id_of(n) for n in g.instance_ids]))
     finally:
         suite.bank.close()
