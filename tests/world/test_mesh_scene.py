@@ -1,3 +1,5 @@
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -60,9 +62,14 @@ def test_upper_level_is_the_house_in_its_own_frame(house):
 
 def test_ground_truth_record(house):
     m = house_mesh(house)
-    some = house.objects[0]
+    some, named = house.objects[0], house.objects[1]
+    # the episode files' names fill in an instance the mesh leaves unnamed, never replace one
+    m = dataclasses.replace(m, instances={i: ({k: v for k, v in a.items() if k != "category"}
+                                              if i == some.id else a)
+                                          for i, a in m.instances.items()})
     lvl = MeshLevel(MeshSceneSource(m, np.array([[*house.start_xy, 0.0]]),
-                                    categories={some.id: "my goal name"}), extent_m=EXTENT)
+                                    categories={some.id: "my goal name", named.id: "other"}),
+                    extent_m=EXTENT)
     rec = lvl.house
     assert rec.rooms == [] and rec.seed == -1
     assert len(rec.instances) == len(house.instances)
