@@ -98,6 +98,13 @@ class Scene:
         return np.concatenate(out, 0) if out else np.zeros((0, 2), np.int32)
 
 
+def mesh_level(src: MeshSceneSource, sim: SimConfig, name: str) -> MeshLevel:
+    """The level a bank builds from ``src`` under ``sim``'s map grid, agent and camera (raises
+    MeshSceneError where it has no floor level or no navigable cell near its starts)."""
+    return MeshLevel(src, extent_m=sim.map.grid_xy * sim.map.voxel_m, cell_m=sim.map.voxel_m,
+                     radius_m=sim.agent_radius_m, camera_height_m=sim.camera.height_m, name=name)
+
+
 class SceneBank:
     """Scenes by key, with their device arrays.
 
@@ -107,7 +114,8 @@ class SceneBank:
     reachable: bool [S, nx, ny], each scene's start component on the map grid.
     bounds_lo, bounds_hi: f32 [S, 3] scene bounds (for init_map).
 
-    meshes: key -> MeshSceneSource | SceneFiles | mesh path, for keys that are mesh scenes;
+    meshes: key -> MeshSceneSource | MeshLevel (built by :func:`mesh_level`) | SceneFiles |
+    mesh path, for keys that are mesh scenes;
     scene_dir: a folder of scans (HM3D layout) for keys neither in ``meshes`` nor procedural.
     """
 
@@ -132,9 +140,7 @@ class SceneBank:
                 continue
             if isinstance(src, SceneFiles):
                 src = MeshSceneSource(src.load())
-            level = MeshLevel(src, extent_m=sim.map.grid_xy * sim.map.voxel_m,
-                              cell_m=sim.map.voxel_m, radius_m=sim.agent_radius_m,
-                              camera_height_m=sim.camera.height_m, name=k)
+            level = src if isinstance(src, MeshLevel) else mesh_level(src, sim, k)
             self.scenes.append(Scene(k, level.house, level.nav, level))
         if any(s.level is not None for s in self.scenes):
             from acejax.render.mesh import pack_meshes
@@ -154,7 +160,8 @@ class SceneBank:
         for k in self.keys:
             if k in meshes:
                 v = meshes[k]
-                out[k] = v if isinstance(v, MeshSceneSource) else scene_files(v).check()
+                out[k] = v if isinstance(v, (MeshSceneSource, MeshLevel)) else \
+                    scene_files(v).check()
             elif scene_dir is not None and not is_procedural(k):
                 out[k] = find_scene_files(k, scene_dir).check()
             elif not is_procedural(k):

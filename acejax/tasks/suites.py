@@ -25,7 +25,7 @@ from typing import Mapping
 import numpy as np
 
 from acejax.config import SimConfig
-from acejax.run.bank import SceneBank, is_procedural
+from acejax.run.bank import SceneBank, is_procedural, mesh_level
 from acejax.tasks.eqa import generate_suite
 from acejax.tasks.episodes import EQAQuestion, Goal, NavEpisode
 from acejax.tasks.habitat import position_to_habitat
@@ -35,7 +35,7 @@ from acejax.tasks.navigation import goat_scene, instance_id_of, ovon_episodes
 from acejax.world.category_names import canonical_category, describe_unknown, unknown_names
 from acejax.world.mesh_navgrid import SNAP_M
 from acejax.world.mesh_levels import floor_levels, start_levels
-from acejax.world.mesh_scene import MeshSceneSource, to_level_frame
+from acejax.world.mesh_scene import MeshLevel, MeshSceneError, MeshSceneSource, to_level_frame
 from acejax.world.scene_files import SceneFiles, find_scene_files, scene_files
 
 
@@ -454,7 +454,7 @@ def suite_from_files(episode_paths, scene_dir=None, scenes=None,
             except ValueError:
                 pass
     dropped: list[str] = []
-    sources: dict[str, MeshSceneSource] = {}
+    sources: dict[str, MeshLevel] = {}
     placed: list[tuple[str, object, object]] = []  # (task, in its level's frame, as read)
     for key in dict.fromkeys(e.scene_id for _, e in tasks):
         mine = [(t, e) for t, e in tasks if e.scene_id == key]
@@ -486,7 +486,14 @@ def suite_from_files(episode_paths, scene_dir=None, scenes=None,
             lkey = key if len(used) == 1 else f"{key}:L{k}"
             z = levels[k].z
             members = [m for m, lv in zip(mine, level) if lv == k]
-            sources[lkey] = MeshSceneSource(mesh, starts[level == k], z, cats)
+            try:  # built here so that a level that cannot be simulated drops its episodes only
+                sources[lkey] = mesh_level(MeshSceneSource(mesh, starts[level == k], z, cats),
+                                           sim, lkey)
+            except MeshSceneError as err:
+                dropped += [left_out(t, e, f"start at {_file_position(e.start_position)} in "
+                                           f"the file's frame, its level cannot be simulated: "
+                                           f"{err}") for t, e in members]
+                continue
             placed += [(t, _into_level(e, lkey, z), e) for t, e in members]
         dropped += [left_out(t, e, f"{w} (start at {_file_position(e.start_position)} in "
                                    "the file's frame)")

@@ -110,7 +110,7 @@ def mesh_navgrid(vertices: np.ndarray, faces: np.ndarray, spec: GridSpec, starts
         used = [c for c in cells if c is not None]
         if not used:
             raise NavGridError(f"{name}: no navigable cell within {SNAP_M} m of any start "
-                               f"(first start {starts[0].tolist()})")
+                               f"(first start {[round(float(c), 2) for c in starts[0]]}, level frame)")
         comps = np.unique([labels[c] for c in used])
         start_cell = used[0]
     else:

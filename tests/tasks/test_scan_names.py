@@ -209,6 +209,19 @@ def test_goals_the_scan_cannot_hold_are_left_out_one_line_each(scan, tmp_path):
         suite.bank.close()
 
 
+def test_a_level_that_cannot_be_built_leaves_out_its_episodes_only(scan, tmp_path):
+    """A start on the floor but under the bed: its level has no navigable cell near any start.
+    Its episodes are left out with the reason (positions in the file's frame), not the run."""
+    ovon = tmp_path / "ovon.json"
+    ovon.write_text(json.dumps(_ovon([("0", "sofa", ["couch_4"], [2.0, 0.0, -1.8])])))
+    with pytest.raises(NoEpisodeError) as e:
+        suite_from_files([ovon], scene_dir=scan, sim=SIM)
+    assert e.value.dropped == [
+        f"{ovon}: ovon {KEY}/0: start at [2.0, 0.0, -1.8] in the file's frame, its level cannot "
+        f"be simulated: {KEY}: no navigable cell within 0.5 m of any start (first start "
+        "[2.0, 1.8], level frame)"]
+
+
 def test_an_instance_the_scan_leaves_unnamed_takes_one_name(tmp_path):
     """Labelled faces without a category table (an OBJ with instance_<id> objects): the goal
     names the instance; a second goal may not name it otherwise."""

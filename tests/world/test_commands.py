@@ -167,6 +167,6 @@ def test_render_a_scan_level(hm3d_scan, tmp_path, capsys):
     with pytest.raises(SystemExit, match="--level=2: .* has 2 floor level"):
         run(["render", "--scene", str(hm3d_scan), "--level", "2", "--out", str(tmp_path)], capsys)
     with pytest.raises(SceneFileError, match=r"L0: no navigable cell within 0.5 m of any start "
-                       r"\(first start \[1.3, 1.2\]\)"):  # on the bed
+                       r"\(first start \[1.3, 1.2\], level frame\)"):  # on the bed
         run(["render", "--scene", str(hm3d_scan), "--at", "1.3", "1.2", "--out", str(tmp_path)],
             capsys)
