@@ -66,6 +66,7 @@ def expected_errors() -> tuple[type[BaseException], ...]:
     from acejax.eval.ablation import AblationError
     from acejax.eval.analysis import AnalysisError
     from acejax.perception.errors import BackendFatalError, PerceptionConfigError
+    from acejax.render.types import SceneError
     from acejax.run.bank import SceneKeyError
     from acejax.run.records import RecordFileError
     from acejax.run.sharding import ShardingError
@@ -74,7 +75,7 @@ def expected_errors() -> tuple[type[BaseException], ...]:
     from acejax.world.mesh import SceneFileError
     return (ConfigError, PerceptionConfigError, BackendFatalError, RecordFileError,
             AblationError, AnalysisError, EpisodeFileError, SceneFileError, SuiteError,
-            SceneKeyError, ShardingError)
+            SceneKeyError, ShardingError, SceneError)
 
 
 def _resume_hint(argv: list[str]) -> str:

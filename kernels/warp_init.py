@@ -25,7 +25,10 @@ NO_DRIVER_LINE = b"Could not find or load the NVIDIA CUDA driver"
 def init_warp() -> None:
     """Initialise Warp with warnings and errors only, and without the native
     no-CUDA-driver line (see the module docstring)."""
-    wp.config.log_level = max(wp.config.log_level, wp.LOG_WARNING)
+    if hasattr(wp.config, "log_level") and hasattr(wp, "LOG_WARNING"):  # Warp >= 1.20
+        wp.config.log_level = max(wp.config.log_level, wp.LOG_WARNING)
+    elif hasattr(wp.config, "quiet"):  # older releases the pin allows
+        wp.config.quiet = True
     sys.stderr.flush()
     try:
         saved = os.dup(2)

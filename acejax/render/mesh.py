@@ -173,27 +173,32 @@ def pack_meshes(meshes: list[TriangleMesh], device: str | None = None) -> MeshSc
 
 def _pack_textures(meshes) -> dict[str, np.ndarray]:
     """face_image, face_uv, image_info, texels of :class:`MeshScene` for ``meshes`` (every
-    image once, in mesh order; image indices made global)."""
+    image once, in mesh order; image indices made global). Meshes that share their images
+    (the levels of one scan) share them in the atlas too."""
     face_image, face_uv, info, texels = [], [], [], []
     n_images = n_texels = 0
+    first: dict[int, int] = {}  # id of a mesh's image list -> its first global image index
     for m in meshes:
         t, nf = getattr(m, "texture", None), len(m.faces)
         if t is None:
             face_image.append(np.full(nf, -1, np.int32))
             face_uv.append(np.zeros((nf, 3, 2), np.float32))
             continue
+        if id(t.images) not in first:
+            first[id(t.images)] = n_images
+            for im in t.images:
+                h, w = im.shape[:2]
+                info.append([n_texels, w, h])
+                texels.append(np.ascontiguousarray(im, np.uint8).reshape(-1, 3))
+                n_texels += h * w
+            n_images += len(t.images)
         fi = np.asarray(t.face_image, np.int32)
-        face_image.append(np.where(fi >= 0, fi + n_images, -1).astype(np.int32))
+        face_image.append(np.where(fi >= 0, fi + first[id(t.images)], -1).astype(np.int32))
         face_uv.append(np.asarray(t.face_uv, np.float32))
-        for im in t.images:
-            h, w = im.shape[:2]
-            info.append([n_texels, w, h])
-            texels.append(np.ascontiguousarray(im, np.uint8).reshape(-1, 3))
-            n_texels += h * w
-        n_images += len(t.images)
     if n_texels > MAX_TEXELS:
         raise SceneError(f"pack_meshes: the scenes' textures hold {n_texels} texels, more than "
-                         f"{MAX_TEXELS} (int32 offsets); render fewer scenes per bank")
+                         f"{MAX_TEXELS} (int32 offsets on the device); run fewer textured scans "
+                         "at once (split the episode files) or downscale their textures")
     if not info:  # static shapes need one image; no face refers to it
         info, texels = [[0, 1, 1]], [np.zeros((1, 3), np.uint8)]
     return dict(face_image=np.concatenate(face_image), face_uv=np.concatenate(face_uv, 0),

@@ -26,7 +26,8 @@ from pathlib import Path
 
 from acejax.world.mesh import SceneFileError, SceneMesh, load_scene_mesh
 
-MESH_SUFFIXES = (".basis.glb", ".glb", ".ply", ".obj")
+# HM3D's plain .glb first: its JPEG textures decode, a .basis.glb's KTX2 ones cannot here.
+MESH_SUFFIXES = (".glb", ".basis.glb", ".ply", ".obj")
 RENDER_SUFFIXES = (".glb", ".basis.glb")  # textured partners of a .semantic.glb, preferred first
 _HM3D_FOLDER = re.compile(r"^(?:\d+-)+(?:hm3d-)?(?P<hash>[A-Za-z0-9]+)$")
 
@@ -63,8 +64,8 @@ def scene_stems(key: str) -> list[str]:
     """File name stems a scene key may go by: "x/TEEsavR23oF.basis.glb" -> ["TEEsavR23oF"],
     "00824-Dd4bFSTQ8gi" -> ["00824-Dd4bFSTQ8gi", "Dd4bFSTQ8gi"]."""
     name = os.path.basename(str(key).rstrip("/"))
-    for suffix in (".semantic.glb",) + MESH_SUFFIXES:
-        if name.endswith(suffix):
+    for suffix in sorted((".semantic.glb",) + MESH_SUFFIXES, key=len, reverse=True):
+        if name.endswith(suffix):  # the longest first: "x.basis.glb" is not "x.basis" + ".glb"
             name = name[: -len(suffix)]
             break
     stems = [name]

@@ -258,6 +258,14 @@ def test_textured_scenes_share_one_atlas_per_bank(tmp_path):
         alone, _ = render_one(m, (0.0, 0.0), 0.2, -10.0)
         np.testing.assert_array_equal(np.asarray(obs.rgb)[s, 0], alone["rgb"])
     assert not np.array_equal(np.asarray(obs.rgb)[1, 0], np.asarray(obs.rgb)[2, 0])
+    # the levels of one scan hold the same images: packed once, both levels index them
+    shared = mesh_mod.pack_meshes([a, b, a])
+    try:
+        assert shared.texels.shape == (4 * 8 + 6 * 3, 3) and len(shared.image_info) == 2
+        fi = np.asarray(shared.face_image).reshape(3, -1)
+        np.testing.assert_array_equal(fi[2], fi[0])
+    finally:
+        mesh_mod.release_meshes(shared)
 
 
 def test_pack_meshes_rejects_malformed_textures():

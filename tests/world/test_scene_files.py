@@ -12,6 +12,16 @@ def test_stems_of_benchmark_scene_names():
     assert scene_stems("house-3") == ["house-3"]
 
 
+def test_an_unlabelled_scan_prefers_the_plain_glb(tmp_path):
+    """Both HM3D meshes and no semantics: the plain .glb, whose JPEG textures decode."""
+    d = tmp_path / "00800-TEEsavR23oF"
+    d.mkdir()
+    for name in ("TEEsavR23oF.basis.glb", "TEEsavR23oF.glb"):
+        (d / name).write_bytes(b"x")
+    f = find_scene_files("hm3d/val/00800-TEEsavR23oF/TEEsavR23oF.basis.glb", tmp_path)
+    assert f.mesh == d / "TEEsavR23oF.glb" and f.semantic_txt is None
+
+
 def test_hm3d_layout_is_found(tmp_path):
     d = tmp_path / "val" / "00824-Dd4bFSTQ8gi"
     d.mkdir(parents=True)
