@@ -462,8 +462,8 @@ def suite_from_files(episode_paths, scene_dir=None, scenes=None,
             placed += [(t, e, e) for t, e in mine]
             continue
         mesh = files[key].load()
-        named = {int(i): canonical_category(a["category"]) for i, a in mesh.instances.items()
-                 if (a or {}).get("category")}
+        named = {int(i): c for i, c in ((i, canonical_category((a or {}).get("category") or ""))
+                                         for i, a in mesh.instances.items()) if c}
         notes += _unknown_note(_annotation_file(files[key]), "instances",
                                unknown_names(named.values()))
         drawn = set(np.unique(mesh.face_instance[mesh.face_instance >= 0]).tolist())

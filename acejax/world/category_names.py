@@ -169,6 +169,10 @@ _NOTE = re.compile(r"\s*/\s*(?:otherroom|otheroom|outside|w\b.*)$")
 _PROBABLY = re.compile(r"^unknown\s*/+\s*(?:probably|proably|probaby)\s+")
 
 
+# What HM3D's annotators wrote where they did not name an object: no name at all.
+PLACEHOLDERS = frozenset({"unknown", "unlabeled", "unlabelled", "no label", "object"})
+
+
 def _spelling(raw) -> str:
     """Steps 1-2 of the module docstring."""
     name = " ".join(str(raw).strip().strip('"').lower().replace("_", " ").split())
@@ -194,9 +198,12 @@ def _resolve(name: str) -> str | None:
 
 def canonical_category(raw: str) -> str:
     """The vocabulary's name for a scan's or an episode file's category name (see the module
-    docstring); a name the vocabulary lacks comes back spelt as steps 1-2 leave it.
+    docstring); a name the vocabulary lacks comes back spelt as steps 1-2 leave it, and an
+    annotator's placeholder (:data:`PLACEHOLDERS`, e.g. HM3D's "unknown") as "" (no name).
     Idempotent: ``canonical_category(canonical_category(x)) == canonical_category(x)``."""
     name = _spelling(raw)
+    if name in PLACEHOLDERS:
+        return ""
     found = _resolve(name)
     if found is not None:
         return found

@@ -340,8 +340,7 @@ def load_scene_mesh(path: str | os.PathLike, up: str = "auto",
         if texture is not None:
             _check_semantic_texels(path, texture)
             texture = None  # instance colours are labels, not what a person sees
-        keys = [tuple(int(c) for c in col) for col in rgb]
-        labels = np.array([table.get(k, (-1, ""))[0] for k in keys], np.int32)
+        labels = _labels_of_colours(np.asarray(rgb), table)
         instances = {iid: {"category": cat} for iid, cat in table.values()}
     target_up = stored_up if up == "auto" else up
     v = _convert_up(v, target_up)
@@ -361,6 +360,22 @@ def _check_semantic_texels(path: str, texture: MeshTexture) -> None:
         log.warning("%s: %d of %d textured faces have texels of other colours near their "
                     "corners than at their centroid; each is labelled by its centroid's "
                     "colour", path, bad, len(rows))
+
+
+def _labels_of_colours(rgb: np.ndarray, table: dict) -> np.ndarray:
+    """Instance id i32 [F] of each face colour rgb [F, 3] in ``table`` ((r, g, b) -> (id,
+    name)); -1 where the table has no such colour. One sorted lookup, no loop over faces."""
+    pack = lambda c: (c[..., 0].astype(np.int64) << 16) | (c[..., 1].astype(np.int64) << 8) \
+        | c[..., 2].astype(np.int64)
+    if not table:
+        return np.full(len(rgb), -1, np.int32)
+    keys = pack(np.array(list(table), np.int64))
+    ids = np.array([v[0] for v in table.values()], np.int32)
+    order = np.argsort(keys)
+    keys, ids = keys[order], ids[order]
+    want = pack(rgb)
+    at = np.clip(np.searchsorted(keys, want), 0, len(keys) - 1)
+    return np.where(keys[at] == want, ids[at], -1).astype(np.int32)
 
 
 def _load_trimesh(path: str, ext: str):

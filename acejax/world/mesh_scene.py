@@ -93,7 +93,7 @@ def geometry_digest(mesh: SceneMesh) -> str:
 
 def _category(iid: int, attrs: Mapping[int, dict], unnamed: Mapping[int, str]) -> str:
     raw = (attrs.get(iid) or {}).get("category")
-    return canonical_category(raw) if raw else str(unnamed.get(iid, ""))
+    return (canonical_category(raw) if raw else "") or str(unnamed.get(iid, ""))
 
 
 def ground_truth_house(mesh: SceneMesh, categories: Mapping[int, str], bounds, start_xy,

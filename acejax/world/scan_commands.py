@@ -31,15 +31,12 @@ from pathlib import Path
 import numpy as np
 from scipy import ndimage
 
-from acejax.world.category_names import STRUCTURE, canonical_category
+from acejax.world.category_names import canonical_category, unknown_names
 from acejax.world.mesh import SceneFileError, SceneMesh
 from acejax.world.mesh_levels import MIN_LEVEL_AREA_M2, FloorLevel, floor_levels
 from acejax.world.mesh_scene import MeshLevel, MeshSceneSource
 from acejax.world.mesh_support import support_ids
 from acejax.world.scene_files import SceneFiles, find_scene_files, scene_files, scene_stems
-from acejax.world.vocab import CATEGORY_NAMES
-
-KNOWN = frozenset(CATEGORY_NAMES) | frozenset(STRUCTURE)
 
 
 def resolve_scene(value: str) -> SceneFiles:
@@ -78,15 +75,16 @@ def describe_scan(mesh: SceneMesh) -> dict:
     fi = mesh.face_instance
     ids = sorted({int(i) for i in np.unique(fi) if i >= 0} | {int(i) for i in mesh.instances})
     raw = {i: str((mesh.instances.get(i) or {}).get("category", "") or "") for i in ids}
-    cats = Counter(canonical_category(r) for r in raw.values() if r)
-    unknown = {c: n for c, n in sorted(cats.items()) if c not in KNOWN}
+    named = {i: c for i, c in ((i, canonical_category(r) if r else "") for i, r in raw.items())
+             if c}  # HM3D's "unknown" names nothing
+    cats = Counter(named.values())
+    unknown = dict(sorted(unknown_names(named.values()).items()))
     levels = []
     for k, lv in enumerate(floor_levels(mesh.vertices, mesh.faces)):
         nav = _level(mesh, lv, k).nav
         levels.append({"level": k, "floor_z": round(lv.z, 3), "slab_area_m2": round(lv.area_m2, 2),
                        "navigable_area_m2": round(nav.reachable_area_m2, 2),
                        "enclosed": round(lv.enclosed, 3)})
-    named = {i: canonical_category(r) for i, r in raw.items() if r}
     on = Counter(f"{named[a]} on {named[b]}"
                  for a, b in support_ids(mesh.vertices, mesh.faces, fi, named).items())
     lo, hi = mesh.vertices.min(0), mesh.vertices.max(0)
@@ -97,7 +95,7 @@ def describe_scan(mesh: SceneMesh) -> dict:
         "bounds": {"lo": [round(float(v), 3) for v in lo], "hi": [round(float(v), 3) for v in hi]},
         "levels": levels,
         "num_instances": len(ids),
-        "instances_without_category": sum(1 for r in raw.values() if not r),
+        "instances_without_category": len(ids) - len(named),
         "categories": dict(sorted(cats.items())),
         "unknown_categories": unknown,
         "supports": dict(sorted(on.items())),

@@ -19,12 +19,15 @@ onto its faces (:mod:`acejax.world.label_transfer`, which says why one mesh is c
 
 from __future__ import annotations
 
+import logging
 import os
 import re
 from dataclasses import dataclass
 from pathlib import Path
 
 from acejax.world.mesh import SceneFileError, SceneMesh, load_scene_mesh
+
+_log = logging.getLogger(__name__)
 
 # HM3D's plain .glb first: its JPEG textures decode, a .basis.glb's KTX2 ones cannot here.
 MESH_SUFFIXES = (".glb", ".basis.glb", ".ply", ".obj")
@@ -54,6 +57,10 @@ class SceneFiles:
         (geometry and textures) carrying ``mesh``'s labels."""
         labelled = load_scene_mesh(self.mesh, semantic_txt=self.semantic_txt)
         if self.render is None:
+            if str(self.mesh).endswith(".semantic.glb"):
+                _log.warning("%s: no textured <stem>.glb or .basis.glb beside it, so its colour "
+                             "renders show instance colours (false colour), also to a real VLM",
+                             self.mesh)
             return labelled
         from acejax.world.label_transfer import transfer_labels
 

@@ -107,6 +107,10 @@ def test_hm3d_raw_names_resolve_to_the_vocabulary():
                       ("kitchen table", "dining table"), ("door frame", "door"),
                       ('"tv"', "tv"), ("flooring", "floor")]:
         assert canonical_category(raw) == want, raw
+    # an annotator's placeholder names nothing: such instances are unnamed, not "unknown"s
+    for raw in ("unknown", "Unknown", " UNKNOWN ", "unlabeled", ""):
+        assert canonical_category(raw) == "", raw
+    assert unknown_names(["unknown", "couch", "shower dial"]) == {"shower dial": 1}
     # names no vocabulary kind means are kept, spelt in lower case with single spaces
     for raw, kept in [("shower dial", "shower dial"), ("Ceiling  Lamp", "ceiling lamp"),
                       ("wall lamp", "wall lamp"), ("side table", "side table"),
@@ -135,9 +139,12 @@ def test_episode_goal_names_resolve_and_key_the_raw_tables():
     assert [x.category for x in g.goals] == ["bathtub", "sofa"]
 
 
-def test_semantic_txt_names_resolve_and_skipped_ids_are_no_objects(tmp_path):
+def test_semantic_txt_names_resolve_and_skipped_ids_are_no_objects(tmp_path, caplog):
     _write_scan(tmp_path)
     mesh = find_scene_files(KEY, tmp_path).load()
+    # no textured partner: its colours are labels, and the user is told once
+    (warn,) = [r.getMessage() for r in caplog.records if "false colour" in r.getMessage()]
+    assert warn.startswith(str(tmp_path / f"00001-{STEM}" / f"{STEM}.semantic.glb"))
     assert mesh.instances[4]["category"] == "couch"  # the file's own name, as read
     level = MeshLevel(MeshSceneSource(mesh, np.array([[0.5, -0.5, 0.0]])), extent_m=12.0)
     cats = {o.id: o.category for o in level.house.instances}

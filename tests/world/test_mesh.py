@@ -130,3 +130,15 @@ def test_failed_export_leaves_nothing(house, tmp_path, monkeypatch):
     monkeypatch.undo()
     with pytest.raises(SceneFileError, match="does not exist"):
         export_glb(house, tmp_path / "no" / "h.glb")
+
+
+def test_face_colours_look_up_their_instances_like_the_table():
+    from acejax.world.mesh import _labels_of_colours
+    rng = np.random.default_rng(0)
+    table = {tuple(int(x) for x in rng.integers(0, 256, 3)): (i, f"c{i}") for i in range(1, 60)}
+    known = np.array(list(table), np.uint8)
+    rgb = np.concatenate([known[rng.integers(0, len(known), 500)],
+                          rng.integers(0, 256, (50, 3)).astype(np.uint8)])
+    want = [table.get(tuple(int(c) for c in col), (-1, ""))[0] for col in rgb]
+    np.testing.assert_array_equal(_labels_of_colours(rgb, table), want)
+    assert (_labels_of_colours(rgb, {}) == -1).all()
