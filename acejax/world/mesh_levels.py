@@ -14,8 +14,9 @@ On a grid of ``cell_m`` cells over the mesh (file frame, z up):
    height the median over the region of each cell's highest sample within the tolerance (the
    top of the slab, not its underside);
 4. a candidate is a level when its region covers ``MIN_LEVEL_AREA_M2`` and is *enclosed*: at
-   least ``MIN_ENCLOSED`` of the cells bordering the region are obstructed in the body band
-   (walls, furniture) rather than open drops. A bed top or a table is too small, and open on
+   least ``MIN_ENCLOSED`` of the cells along the region's outer border (holes in it filled:
+   an unscanned patch of floor is no drop) are obstructed in the body band (walls,
+   furniture) rather than open drops. A bed top or a table is too small, and open on
    most sides; the upper side of a ceiling has nothing rising from it.
 
 Of levels closer than ``STOREY_M`` in height, only the one with the larger region is kept: a
@@ -140,7 +141,9 @@ def floor_levels(vertices: np.ndarray, faces: np.ndarray,
             continue
         region = labels == int(np.argmax(np.bincount(labels.ravel())[1:])) + 1
         area = float(region.sum()) * cell_m * cell_m
-        ring = ndimage.binary_dilation(region, structure=EIGHT) & ~region
+        # the outer border only: holes inside (unscanned floor, furniture) are no drop
+        outer = ndimage.binary_fill_holes(region)
+        ring = ndimage.binary_dilation(outer, structure=EIGHT) & ~outer
         enclosed = float((obstructed | covered)[ring].mean()) if ring.any() else 0.0
         if area < MIN_LEVEL_AREA_M2 or enclosed < MIN_ENCLOSED:
             continue

@@ -95,3 +95,27 @@ def test_file_suite_levels_and_left_out_starts(two_storeys, tmp_path):
             "frame)"]
     finally:
         suite.bank.close()
+
+
+def test_holes_in_a_floor_do_not_open_it():
+    """A walled floor with unscanned patches (holes through the slab) is still a level, as
+    enclosed as the whole floor: only the region's outer border decides."""
+    from acejax.world.mesh import boxes_to_triangles
+
+    from .conftest import storey
+
+    def level(holes):
+        parts = [p for p in storey(0.0, 2.9) if p[0] != "floor"]
+        for x in np.arange(0.0, 8.0, 0.5):  # the floor slab as 0.5 m tiles, some missing
+            for y in np.arange(0.0, 6.0, 0.5):
+                if not any(abs(x + 0.25 - hx) < 0.75 and abs(y + 0.25 - hy) < 0.75
+                           for hx, hy in holes):
+                    parts.append(("floor", (x, y, -0.1), (x + 0.5, y + 0.5, 0.0)))
+        v, f = boxes_to_triangles(np.array([p[1] for p in parts], np.float32),
+                                  np.array([p[2] for p in parts], np.float32))
+        return floor_levels(v, f)
+
+    (whole,) = level([])
+    (holed,) = level([(4.0, 2.0), (6.5, 2.0)])  # two 1 m x 1 m holes in the open floor
+    assert holed.z == pytest.approx(0.0, abs=0.02) and holed.area_m2 < whole.area_m2 - 1.5
+    assert holed.enclosed == pytest.approx(whole.enclosed, abs=1e-6)
