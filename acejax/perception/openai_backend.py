@@ -32,6 +32,7 @@ from acejax.perception.errors import (BackendError, BackendFatalError, Perceptio
                                       RequestError)
 from acejax.perception.images import (PROMPT_SIZE, ImageRef, draw_overlay, encode_jpeg,
                                       resize_for_prompt)
+from acejax.perception.render_keys import parse_key
 
 REPAIR_TEXT = ("Your previous reply could not be used: {error}. Reply again with one JSON "
                "object in exactly the requested format and nothing else.")
@@ -97,11 +98,15 @@ class OpenAIBackend(Backend):
         settings: model and transport settings.
         api_key: the key; None reads ``settings.api_key_env`` from the environment.
         render: ``render(render_key) -> uint8 [H, W, 3]`` for images given by render key.
+        appearance: ``appearance(scene) -> digest`` of what a scene's colour renders depend on
+            (``SceneRenderer.appearance``); enters the content keys of requests whose images are
+            render keys, so cached replies never outlive the pixels they were given.
         http_client: an ``httpx`` async client for the openai client (proxies, tests).
     """
 
     def __init__(self, settings: OpenAISettings | None = None, *, api_key: str | None = None,
-                 render: Callable[[str], np.ndarray] | None = None, http_client=None):
+                 render: Callable[[str], np.ndarray] | None = None,
+                 appearance: Callable[[str], str] | None = None, http_client=None):
         self.settings = settings or OpenAISettings()
         key = api_key if api_key is not None else require_api_key(self.settings.api_key_env)
         if not key.strip():
@@ -109,6 +114,7 @@ class OpenAIBackend(Backend):
         self.model = self.settings.model
         self.base_url = self.settings.base_url or os.environ.get("OPENAI_BASE_URL") or None
         self._render = render
+        self._appearance = appearance
         kwargs = {"api_key": key.strip(), "base_url": self.base_url, "max_retries": 0}
         if http_client is not None:
             kwargs["http_client"] = http_client
@@ -130,6 +136,13 @@ class OpenAIBackend(Backend):
         return {"backend": "openai-chat", "model": s.model, "image_size": s.image_size,
                 "jpeg_quality": s.jpeg_quality, "image_detail": s.image_detail,
                 "structured": s.structured}
+
+    def key_extra(self, request: VLMRequest):
+        if self._appearance is None:
+            return None
+        scenes = sorted({parse_key(im.render_key).scene for im in request.images
+                         if im.render_key is not None})
+        return {"scenes": {sc: self._appearance(sc) for sc in scenes}} if scenes else None
 
     # ----------------------------------------------------------------- messages
 

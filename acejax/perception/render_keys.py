@@ -34,6 +34,7 @@ scaled up (nearest for ids/depth, linear for colour): scaling adds no detail, an
 
 from __future__ import annotations
 
+import hashlib
 import math
 import re
 import threading
@@ -329,6 +330,7 @@ class SceneRenderer:
         self.cache_size = int(cache_size)
         self._cache: OrderedDict[tuple[str, int | None], RenderedView] = OrderedDict()
         self._lock = threading.Lock()
+        self._appearance: dict[str, str] = {}
         self.device_calls = 0
         self.rendered = 0
         self.hits = 0
@@ -339,6 +341,39 @@ class SceneRenderer:
         except KeyError:
             raise RenderKeyError(f"scene {scene!r}: not held by this renderer "
                                  f"(known: {list(self.scene_ids)[:8]}...)") from None
+
+    def appearance(self, scene: str) -> str:
+        """sha256 (16 hex) of everything a colour render of ``scene`` depends on besides the
+        pose: its geometry and its colours (boxes' colours; a mesh's vertices, face colours,
+        UVs and the texels of the images its faces use). A backend that is shown pixels keys
+        its cached replies by it, so a scan whose textures change is asked again."""
+        with self._lock:
+            done = self._appearance.get(scene)
+        if done is not None:
+            return done
+        s = self._index.get(scene)
+        if s is None:
+            self.house(scene)  # raises RenderKeyError naming the scene
+        g, d = self.scene, hashlib.sha256()
+        if isinstance(g, BoxScene):
+            b = self.houses[scene].boxes
+            parts = [b.lo, b.hi, b.rgb]
+        else:
+            off = np.asarray(g.face_offset)
+            lo, hi = int(off[s]), int(off[s + 1]) if s + 1 < len(off) else len(g.face_rgb)
+            fi = np.asarray(g.face_image[lo:hi])
+            info = np.asarray(g.image_info)
+            parts = [str(self.houses[scene].extras.get("geometry_digest", "")).encode(),
+                     np.asarray(g.face_rgb[lo:hi]), fi, np.asarray(g.face_uv[lo:hi])]
+            for k in np.unique(fi[fi >= 0]):
+                t0, w, h = (int(x) for x in info[k])
+                parts.append(np.asarray(g.texels[t0:t0 + w * h]))
+        for a in parts:
+            d.update(a if isinstance(a, bytes) else np.ascontiguousarray(a).tobytes())
+        out = d.hexdigest()[:16]
+        with self._lock:
+            self._appearance[scene] = out
+        return out
 
     def render(self, keys: Iterable[str | RenderKey],
                size: int | None = PROMPT_SIZE) -> list[RenderedView]:

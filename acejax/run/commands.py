@@ -111,7 +111,7 @@ def build_queue(vlm: str, bank, model, base_url, seed: int, cache, policy: dict 
     else:
         from acejax.perception.openai_backend import OpenAIBackend, OpenAISettings
         settings = OpenAISettings(model=model or "gpt-4o", base_url=base_url)
-        backend = OpenAIBackend(settings, render=renderer.rgb)
+        backend = OpenAIBackend(settings, render=renderer.rgb, appearance=renderer.appearance)
     from acejax.perception.judging import with_judge
     backend, warning = with_judge(backend, kind, judge_model, judge_base_url)
     if warning:

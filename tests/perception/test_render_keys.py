@@ -141,3 +141,41 @@ def test_mesh_geometry_renders_the_same_views():
             SceneRenderer({"a": H.house(), "b": H.house()}, geometry=scene)
     finally:
         release_meshes(scene)
+
+
+def test_appearance_changes_with_colours_and_keys_real_model_replies():
+    """What a colour render depends on besides the pose: the same houses give the same digest,
+    a recoloured box or mesh face another; a real model's content keys carry it."""
+    import dataclasses
+
+    from acejax.perception.cache import content_key
+    from acejax.perception.kinds import Task, TaskCueRequest
+    from acejax.perception.prompting import PromptLibrary
+    from acejax.render.mesh import pack_meshes, release_meshes
+    from acejax.world.mesh import house_mesh
+    house = H.house()
+    a = SceneRenderer({H.SCENE: house}).appearance(H.SCENE)
+    assert SceneRenderer({H.SCENE: house, "other": H.house()}).appearance(H.SCENE) == a
+    rgb = np.array(house.boxes.rgb, copy=True)
+    rgb[5] = 255 - rgb[5]
+    recoloured = dataclasses.replace(house, boxes=dataclasses.replace(house.boxes, rgb=rgb))
+    assert SceneRenderer({H.SCENE: recoloured}).appearance(H.SCENE) != a
+    m = house_mesh(house)
+    frgb = np.array(m.face_rgb, copy=True)
+    frgb[0] = 255 - frgb[0]
+    digests = []
+    for mesh in (m, dataclasses.replace(m, face_rgb=frgb)):
+        scene = pack_meshes([mesh])
+        try:
+            digests.append(SceneRenderer({H.SCENE: house}, geometry=scene).appearance(H.SCENE))
+        finally:
+            release_meshes(scene)
+    assert digests[0] != digests[1]
+    req = PromptLibrary().build(TaskCueRequest(Task("object", "bed"),
+                                               ImageRef(render_key=H.tour(1)[0].encode())))
+    keys = []
+    for d in (a, digests[0]):
+        backend = OpenAIBackend(api_key="EMPTY", appearance=lambda scene, d=d: d)
+        assert backend.key_extra(req) == {"scenes": {H.SCENE: d}}
+        keys.append(content_key(req, backend.identity(), backend.key_extra(req)))
+    assert keys[0] != keys[1]
