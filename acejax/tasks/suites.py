@@ -419,8 +419,10 @@ def suite_from_files(episode_paths, scene_dir=None, scenes=None,
     bed; names compared in the vocabulary's names, :mod:`acejax.world.category_names`; an
     instance the scan leaves unnamed takes the goal's name, and two goals may not name it
     differently); a start on no floor level of the scan (no floor under it, or on
-    furniture); a start farther than 0.5 m from any navigable cell. A GOAT episode with one
-    such goal is left out whole (its subtasks run as one sequence). When nothing is left,
+    furniture); a level that cannot be built (no navigable cell near any of its starts); a
+    start farther than 0.5 m from any navigable cell; a goal no navigable cell of the start's
+    level sees (on another floor: levels have no stairs). A GOAT episode with one such goal
+    is left out whole (its subtasks run as one sequence). When nothing is left,
     :class:`NoEpisodeError` carries the lines. ``Suite.notes`` holds one line per episode or
     annotation file that uses names outside the vocabulary, with their counts.
     """

@@ -17,8 +17,7 @@ Of several such B, the one covering most of A's footprint. Footprints and surfac
 rasterised on a ``cell_m`` grid: the cells whose centres lie under an instance's triangles
 (footprint) and under its near-horizontal triangles, with their heights (surfaces).
 Vectorised numpy over (triangle, cell) pairs; loops over instances (hulls) and over the pairs
-in contact (overlap);
-host-side, once per scene.
+in contact (overlap); host-side, once per level built from a scan.
 """
 
 from __future__ import annotations

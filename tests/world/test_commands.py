@@ -151,7 +151,7 @@ def test_render_a_scan_level(hm3d_scan, tmp_path, capsys):
     rc, out = run(["render", "--scene", str(hm3d_scan / "S2ab.semantic.glb"), "--level", "1",
                    "--out", str(tmp_path), "--resolution", "24", "--views", "2",
                    "--px-per-m", "20"], capsys)
-    paths = json.loads(out.splitlines()[-1])  # Warp may announce itself first
+    paths = json.loads(out.splitlines()[-1])
     assert rc == 0 and paths["level"] == 1 and paths["floor_z"] == 3.0
     assert paths["topdown"].endswith("S2ab_L1_topdown.png") and paths["view_points"] > 100
     top = cv2.imread(paths["topdown"])[..., ::-1]
