@@ -30,7 +30,7 @@ log = logging.getLogger(__name__)
 
 MAX_DIST_M = 0.02  # farther than this from the semantic surface: not the same surface
 # barycentric weights of the sample points: the centroid, then halfway to each corner
-SAMPLES = np.concatenate([np.full((1, 3), 1 / 3), 0.5 * np.eye(3) + 0.5 / 3]).astype(np.float64)
+SAMPLES = np.concatenate([np.full((1, 3), 1 / 3), 0.5 * np.eye(3) + 0.5 / 3]).astype(np.float32)
 
 
 def transfer_labels(render: SceneMesh, labelled: SceneMesh,
@@ -39,8 +39,10 @@ def transfer_labels(render: SceneMesh, labelled: SceneMesh,
     ``labelled`` (same frame) and ``labelled``'s instance table (module docstring)."""
     from kernels.mesh_closest import closest_faces
 
-    tri = render.vertices[render.faces].astype(np.float64)  # [F, 3, 3]
+    # float32 as Warp queries them: a 3 M-face scan's points take 144 MB, not twice that
+    tri = render.vertices.astype(np.float32)[render.faces]  # [F, 3, 3]
     pts = np.einsum("sk,fkc->fsc", SAMPLES, tri)  # [F, 4, 3]
+    del tri
     hit = closest_faces(labelled.vertices, labelled.faces, pts.reshape(-1, 3), max_dist_m)
     votes = np.where(hit >= 0, labelled.face_instance[np.maximum(hit, 0)], -1)
     votes = votes.reshape(-1, len(SAMPLES))
