@@ -103,7 +103,7 @@ class Suite:
     ovon: list[NavEpisode]
     goat: list[NavEpisode]
     dropped: list[str] = field(default_factory=list)  # "FILE: EPISODE: why" a file suite left out
-    notes: list[str] = field(default_factory=list)  # per file: names outside the vocabulary
+    notes: list[str] = field(default_factory=list)  # unknown names per file, instances left out
 
     def __len__(self) -> int:
         return len(self.questions) + len(self.ovon) + len(self.goat)
@@ -338,37 +338,65 @@ def _annotation_file(sf: SceneFiles) -> str:
 
 
 def _check_goals(ep: NavEpisode, sf: SceneFiles, drawn: set[int], named: Mapping[int, str],
-                 given: dict[int, str]) -> str | None:
-    """Why the goals of ``ep`` cannot be simulated on the scan of ``sf``, or None (then the names it
-    gives instances the scan leaves unnamed are added to ``given``).
+                 given: dict[int, str]) -> tuple[NavEpisode | None, str | None, list[str]]:
+    """``ep`` as the scan of ``sf`` can simulate it: (episode, None, notes), or (None, why,
+    []) when it cannot. An "object" goal (any instance of its category) keeps the instances the
+    scan holds, and each one it cannot is a note; a goal left with none, or a description or
+    image goal on an instance the scan cannot hold, leaves the episode out. The names the
+    episode gives instances the scan leaves unnamed are added to ``given``.
 
     drawn: ids that label faces of its mesh; named: id -> the scan's category (vocabulary
     names); given: id -> the category earlier episodes gave an instance the scan leaves
     unnamed."""
     if not drawn:
-        return (f"scene {ep.scene_id} has no instance labels ({sf.mesh} labels no face), so "
-                "no goal can be found in it; HM3D keeps them in <scene>.semantic.glb with "
-                "<scene>.semantic.txt")
+        return None, (f"scene {ep.scene_id} has no instance labels ({sf.mesh} labels no face), "
+                      "so no goal can be found in it; HM3D keeps them in <scene>.semantic.glb "
+                      "with <scene>.semantic.txt"), []
     mine: dict[int, str] = {}
+    goals, notes = [], []
     for k, g in enumerate(ep.goals):
-        for name in g.instance_ids:
-            try:
+        keep, bad = [], []
+        for j, name in enumerate(g.instance_ids):
+            why = _instance_problem(name, g.category, drawn, named, {**given, **mine}, sf)
+            if why is None:
+                keep.append(j)
                 iid = instance_id_of(name)
-            except ValueError as e:
-                return f"goal {k}: {e}"
-            if iid not in drawn:
-                return f"goal {k}: object {name!r}: the scene has no instance {iid}"
-            scan = named.get(iid)
-            if scan is not None and scan != g.category:
-                return (f"goal {k}: object {name!r}: instance {iid} is a {scan!r} in "
-                        f"{_annotation_file(sf)}, not a {g.category!r}")
-            other = mine.get(iid, given.get(iid)) if scan is None else None
-            if other is not None and other != g.category:
-                return (f"goal {k}: object {name!r}: instance {iid} is a {other!r} in another "
-                        f"goal of the files, not a {g.category!r}")
-            if scan is None:
-                mine[iid] = g.category
+                if iid not in named:
+                    mine[iid] = g.category
+            else:
+                bad.append(why)
+        if not bad:
+            goals.append(g)
+            continue
+        if g.goal_type != "object" or not keep:
+            return None, f"goal {k}: {bad[0]}", []
+        notes += [f"goal {k}: an instance left out ({len(keep)} of {len(g.instance_ids)} "
+                  f"kept): {w}" for w in bad]
+        per_instance = len(g.positions) == len(g.instance_ids)
+        goals.append(dataclasses.replace(
+            g, instance_ids=tuple(g.instance_ids[j] for j in keep),
+            positions=np.asarray(g.positions)[keep] if per_instance else g.positions))
     given.update(mine)
+    return dataclasses.replace(ep, goals=tuple(goals)), None, notes
+
+
+def _instance_problem(name: str, category: str, drawn: set[int], named: Mapping[int, str],
+                      given: Mapping[int, str], sf: SceneFiles) -> str | None:
+    """Why goal object ``name`` of ``category`` is not an instance of the scan, or None."""
+    try:
+        iid = instance_id_of(name)
+    except ValueError as e:
+        return str(e)
+    if iid not in drawn:
+        return f"object {name!r}: the scene has no instance {iid}"
+    scan = named.get(iid)
+    if scan is not None and scan != category:
+        return (f"object {name!r}: instance {iid} is a {scan!r} in {_annotation_file(sf)}, "
+                f"not a {category!r}")
+    other = given.get(iid) if scan is None else None
+    if other is not None and other != category:
+        return (f"object {name!r}: instance {iid} is a {other!r} in another goal of the files, "
+                f"not a {category!r}")
     return None
 
 
@@ -421,10 +449,13 @@ def suite_from_files(episode_paths, scene_dir=None, scenes=None,
     differently); a start on no floor level of the scan (no floor under it, or on
     furniture); a level that cannot be built (no navigable cell near any of its starts); a
     start farther than 0.5 m from any navigable cell; a goal no navigable cell of the start's
-    level sees (on another floor: levels have no stairs). A GOAT episode with one such goal
-    is left out whole (its subtasks run as one sequence). When nothing is left,
-    :class:`NoEpisodeError` carries the lines. ``Suite.notes`` holds one line per episode or
-    annotation file that uses names outside the vocabulary, with their counts.
+    level sees (on another floor: levels have no stairs). An "object" goal (any instance of
+    its category, as OVON's) keeps the instances the scan holds and lists each one it cannot
+    in ``Suite.notes``; a goal with none left, or a description or image goal on such an
+    instance, leaves its episode out (a GOAT episode whole: its subtasks run as one
+    sequence). When nothing is left,
+    :class:`NoEpisodeError` carries the lines. ``Suite.notes`` also holds one line per episode
+    or annotation file that uses names outside the vocabulary, with their counts.
     """
     tagged = _read_files(episode_paths)
     tasks = [(t, e) for t, e, _ in tagged]
@@ -472,11 +503,16 @@ def suite_from_files(episode_paths, scene_dir=None, scenes=None,
         cats: dict[int, str] = {}
         checked = []
         for t, e in mine:
-            why = None if t == "eqa" else _check_goals(e, files[key], drawn, named, cats)
-            if why is None:
+            if t == "eqa":
                 checked.append((t, e))
-            else:
+                continue
+            ok, why, trimmed = _check_goals(e, files[key], drawn, named, cats)
+            if ok is None:
                 dropped.append(left_out(t, e, why))
+                continue
+            origin[id(ok)] = origin[id(e)]
+            notes += [left_out(t, e, n) for n in trimmed]
+            checked.append((t, ok))
         mine = checked
         if not mine:
             continue

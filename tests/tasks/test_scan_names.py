@@ -176,7 +176,7 @@ def test_goals_the_scan_cannot_hold_are_left_out_one_line_each(scan, tmp_path):
     ovon = tmp_path / "ovon.json"
     ovon.write_text(json.dumps(_ovon([
         ("0", "couch", ["couch_4"], START),                  # raw name: resolves to sofa
-        ("1", "toilet", ["toilet_3", "toilet_999"], START),  # no instance 999
+        ("1", "toilet", ["toilet_3", "toilet_999"], START),  # no 999: toilet_3 alone
         ("2", "bed", ["toilet_5"], START),                   # fine: 5 is the bed
         ("3", "toilet ", ["toilet_5"], START),               # 5 is the bed, not a toilet
         ("4", "shower dial", ["shower dial_6", "shower dial_7"], START),  # unknown name, kept
@@ -187,7 +187,6 @@ def test_goals_the_scan_cannot_hold_are_left_out_one_line_each(scan, tmp_path):
     try:
         txt = scan / f"00001-{STEM}" / f"{STEM}.semantic.txt"
         assert suite.dropped == [
-            f"{ovon}: ovon {KEY}/1: goal 0: object 'toilet_999': the scene has no instance 999",
             f"{ovon}: ovon {KEY}/3: goal 0: object 'toilet_5': instance 5 is a 'bed' in {txt}, "
             "not a 'toilet'",
             f"{ovon}: ovon {KEY}/5: goal 0: object id 'couch4' is not of the form "
@@ -196,8 +195,11 @@ def test_goals_the_scan_cannot_hold_are_left_out_one_line_each(scan, tmp_path):
             f"{ovon}: ovon {KEY}/6: no floor under the start (start at [40.0, 0.0, -3.0] in the "
             "file's frame)",
         ]
-        assert [e.episode_id for e in suite.ovon] == ["0", "2", "4"]
-        assert [e.goals[0].category for e in suite.ovon] == ["sofa", "bed", "shower dial"]
+        assert [e.episode_id for e in suite.ovon] == ["0", "1", "2", "4"]
+        assert [e.goals[0].category for e in suite.ovon] == ["sofa", "toilet", "bed",
+                                                             "shower dial"]
+        (one,) = [e for e in suite.ovon if e.episode_id == "1"]
+        assert one.goals[0].instance_ids == ("toilet_3",) and len(one.goals[0].positions) == 1
         house = suite.bank[KEY].house
         assert house.instances[4].category == "sofa" and house.instances[5].category == "bed"
         assert suite.notes == [
@@ -205,13 +207,15 @@ def test_goals_the_scan_cannot_hold_are_left_out_one_line_each(scan, tmp_path):
             "shower dial ×1",
             f"{txt}: names outside the vocabulary (kept as named), instances per name: "
             "shower dial ×2",
+            f"{ovon}: ovon {KEY}/1: goal 0: an instance left out (1 of 2 kept): object "
+            "'toilet_999': the scene has no instance 999",
         ]
         out = io.StringIO()
         print_file_diagnostics(suite.notes, suite.dropped, len(suite), out)
         lines = out.getvalue().splitlines()
-        assert lines[:2] == [f"acejax run: {n}" for n in suite.notes]
-        assert lines[2:6] == [f"acejax run: left out {d}" for d in suite.dropped]
-        assert lines[6:] == ["acejax run: 4 of 7 episodes left out, reasons above"]
+        assert lines[:3] == [f"acejax run: {n}" for n in suite.notes]
+        assert lines[3:6] == [f"acejax run: left out {d}" for d in suite.dropped]
+        assert lines[6:] == ["acejax run: 3 of 7 episodes left out, reasons above"]
     finally:
         suite.bank.close()
 
@@ -238,10 +242,11 @@ def test_an_instance_the_scan_leaves_unnamed_takes_one_name(tmp_path):
     (b,) = parse_ovon(_ovon([("b", "bed", ["bed_4"], START)]))
     given = {}
     sf = SceneFiles(tmp_path / "x.obj")
-    assert _check_goals(a, sf, {1, 4}, {}, given) is None and given == {4: "sofa"}
-    assert _check_goals(b, sf, {1, 4}, {}, given) == (
+    ok, why, notes = _check_goals(a, sf, {1, 4}, {}, given)
+    assert ok == a and why is None and notes == [] and given == {4: "sofa"}
+    assert _check_goals(b, sf, {1, 4}, {}, given) == (None, (
         "goal 0: object 'bed_4': instance 4 is a 'sofa' in another goal of the files, "
-        "not a 'bed'")
+        "not a 'bed'"), [])
     assert given == {4: "sofa"}
 
 
