@@ -32,7 +32,8 @@ import numpy as np
 from acejax.eval.analysis import paired_test
 from acejax.eval.metrics import bootstrap_ci
 from acejax.eval.paper_values import paper_table
-from acejax.eval.summary import LABELS, TASK_METRICS
+from acejax.eval.intervals import MIN_N
+from acejax.eval.summary import LABELS, TASK_METRICS, fallback_counts
 
 
 class AblationError(ValueError):
@@ -202,7 +203,7 @@ def build_table(records: list[dict], number: int, task: str, seed: int = 0) -> d
         ref = _resolve_ref(row, rows_by, present)
         entry = {"method": row.method, "label": row.label, "section": row.section,
                  "marks": dict(zip(("DP", "AHS", "VFR", "HLP"), row.marks)), "ref": ref,
-                 "units": 0}
+                 "units": 0, **fallback_counts(by[row.method])}
         for m in metrics:
             vals = unit_values(by[row.method], task, m)
             mean, lo, hi = bootstrap_ci(list(vals.values()), seed=seed)
@@ -296,6 +297,7 @@ def table_markdown(t: dict) -> str:
         head += [f"{LABELS[m]} ↑ [95% CI]", "Δ [95% CI], p"]
         if seeds:
             head.append(f"{LABELS[m]} per seed ({', '.join(seeds)})")
+    head.append("fallbacks")
     how = ("ACE w. bbox against ACE" if t["table"] == 6 else
            "progressive rows against the previous row, leave-one-out rows against full ACE")
     pooled = (f" Units of {len(seeds)} simulator seeds pooled (a unit is a seed's episode; Δ "
@@ -319,7 +321,11 @@ def table_markdown(t: dict) -> str:
             if seeds:
                 by = r.get(m + "_by_seed", {})
                 cells.append(" / ".join(f"{by[sd]:.1f}" if sd in by else "--" for sd in seeds))
+        cells.append(f"{r.get('vlm_fallbacks', 0)} of {r.get('vlm_requests', 0)}")
         lines.append("| " + " | ".join(cells) + " |")
+    few = [r["label"] for r in t["rows"] if r["units"] < MIN_N]
+    if few:
+        lines += ["", f"Fewer than {MIN_N} units in {', '.join(few)}: intervals not meaningful."]
     return "\n".join(lines) + "\n"
 
 
@@ -329,14 +335,15 @@ def table_csv(t: dict) -> str:
     ms = t["metrics"]
     seeds = _seeds(t)
     w.writerow(["table", "task", "method", "label", "section", "DP", "AHS", "VFR", "HLP", "units",
-                "ref"] + [c for m in ms for c in (m, m + "_lo", m + "_hi", m + "_delta",
-                                                  m + "_delta_lo", m + "_delta_hi",
-                                                  m + "_delta_p",
-                                                  *(f"{m}_seed{sd}" for sd in seeds))])
+                "ref", "vlm_requests", "vlm_fallbacks"]
+               + [c for m in ms for c in (m, m + "_lo", m + "_hi", m + "_delta", m + "_delta_lo",
+                                          m + "_delta_hi", m + "_delta_p",
+                                          *(f"{m}_seed{sd}" for sd in seeds))])
     blank = lambda v: "" if v is None else v
     for r in t["rows"]:
         line = [t["table"], t["task"], r["method"], r["label"], r["section"],
-                *r["marks"].values(), r["units"], r["ref"] or ""]
+                *r["marks"].values(), r["units"], r["ref"] or "", r.get("vlm_requests", ""),
+                r.get("vlm_fallbacks", "")]
         for m in ms:
             dci = r.get(m + "_delta_ci") or ["", ""]
             by = r.get(m + "_by_seed", {})

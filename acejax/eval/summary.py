@@ -75,16 +75,21 @@ def summarize(records: list[dict], seed: int = 0) -> list[dict]:
         # (Sub)tasks ended by the step budget, not by the agent: never a success.
         stops = [s.get("stop") for r in recs for s in (r["subtasks"] if "subtasks" in r else [r])]
         row["budget_stops"] = sum(st == "budget" for st in stops)
-        vlm = defaultdict(int)
-        for r in recs:
-            for k, v in r["vlm"].items():
-                vlm[k] += v
-        row["vlm_requests"] = int(sum(v for k, v in vlm.items() if k not in _NOT_REQUESTS))
-        row["vlm_fallbacks"] = int(vlm.get("fallbacks", 0))
-        row["fallback_rate"] = round(row["vlm_fallbacks"] / row["vlm_requests"], 4) \
-            if row["vlm_requests"] else 0.0
+        row.update(fallback_counts(recs))
         rows.append(row)
     return rows
+
+
+def fallback_counts(records: list[dict]) -> dict:
+    """{vlm_requests, vlm_fallbacks, fallback_rate (share of answers)} over ``records``."""
+    vlm = defaultdict(int)
+    for r in records:
+        for k, v in r.get("vlm", {}).items():
+            vlm[k] += v
+    n = int(sum(v for k, v in vlm.items() if k not in _NOT_REQUESTS))
+    fb = int(vlm.get("fallbacks", 0))
+    return {"vlm_requests": n, "vlm_fallbacks": fb,
+            "fallback_rate": round(fb / n, 4) if n else 0.0}
 
 
 def invalid_rows(rows: list[dict], max_fallback_rate: float) -> list[str]:

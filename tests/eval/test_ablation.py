@@ -78,8 +78,14 @@ def test_table5_scores_goat_subtasks_and_table6_compares_with_ace():
 
 
 def test_markdown_and_csv():
-    t = ab.build_table(_records(), 4, "eqa")
+    recs = _records()
+    recs[0]["vlm"] = {"task_cue": 8, "final_answer": 1, "fallbacks": 2}  # blind's first question
+    t = ab.build_table(recs, 4, "eqa")
     md = ab.table_markdown(t)
+    blind = t["rows"][0]
+    assert blind["vlm_requests"] == 9 and blind["vlm_fallbacks"] == 2
+    assert md.splitlines()[4].endswith("| 2 of 9 |")  # the blind row's fallbacks column
+    assert "Fewer than 10 units in Blind (task text only), " in md  # two questions a row
     assert "| Baseline-2 (separated) | × | × | × | × | 2 | 50.0 [50.0, 50.0] | +25.0" in md
     assert "DP+AHS+VFR+HLP (full ACE)" in md and "w/o DP" in md
     rows = list(csv.DictReader(io.StringIO(ab.table_csv(t))))
