@@ -95,6 +95,7 @@ def readme(root: Path = PAPER) -> str:
         pairs += ps
     agree = sum(c["signs_agree"] is True for _, c in pairs)
     differ = sum(c["signs_agree"] is False for _, c in pairs)
+    zero = sum(c["signs_agree"] is False and c.get("no_effect_here", False) for _, c in pairs)
     excl = sum(c["ci_excludes_0"] for _, c in pairs)
     head = ["# The paper's tables at paper scale, offline", "",
             "Simulated VLM (`sim:strong`), procedural HM3D-scale houses; the paper used GPT-4o on "
@@ -103,15 +104,17 @@ def readme(root: Path = PAPER) -> str:
             "seed's episode). Regenerate a table with the command beside it, then "
             "`python experiments/paper_readme.py --publish runs/paper/NAME`.", "",
             "## Every Δ against the paper's", "",
-            f"{len(pairs)} Δs: the signs agree in {agree}, disagree in {differ} (the paper's "
-            f"+0.0 has no sign: {len(pairs) - agree - differ}); our CI excludes 0 in {excl}.", "",
+            f"{len(pairs)} Δs: the signs agree in {agree}, disagree in {differ} ({zero} of them "
+            f"where our two rows gave identical results, Δ 0), and the paper's +0.0 has no "
+            f"sign in {len(pairs) - agree - differ}; our CI excludes 0 in {excl}.", "",
             "| Table | Row | Metric | Paper Δ | Our Δ [95% CI] | p | Signs agree | CI excludes 0 |",
             "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     for t, c in pairs:
         ci = c["delta_ci"]
         ours = f"{c['delta']:+.1f}" + (f" [{ci[0]:+.1f}, {ci[1]:+.1f}]" if ci else "")
         p = "--" if c["p"] is None else f"{c['p']:.3g}"
-        agree_s = {True: "yes", False: "**no**", None: "--"}[c["signs_agree"]]
+        agree_s = {True: "yes", None: "--"}.get(c["signs_agree"], "**no**" + (
+            " (Δ 0 here)" if c.get("no_effect_here") else ""))
         head.append(f"| {t['table']} ({t['task']}) | {c['label']} | {c['metric']} | "
                     f"{c['paper_delta']:+.1f} | {ours} | {p} | {agree_s} | "
                     f"{'yes' if c['ci_excludes_0'] else 'no'} |")

@@ -251,11 +251,17 @@ def paper_comparison(t: dict) -> list[dict]:
                         "units": r.get("matched", 0),
                         # a Δ of 0 has no sign: the paper's +0.0 agrees with nothing
                         "signs_agree": None if pd == 0 else bool(np.sign(ours) == np.sign(pd)),
+                        "no_effect_here": ours == 0,  # the two rows gave the same results
                         "ci_excludes_0": bool(ci) and (ci[0] > 0 or ci[1] < 0)})
     return out
 
 
-_YES_NO = {True: "yes", False: "no", None: "-- (paper Δ 0)"}
+def _agree(c: dict) -> str:
+    if c["signs_agree"] is None:
+        return "-- (paper Δ 0)"
+    if c["signs_agree"]:
+        return "yes"
+    return "no (Δ 0 here)" if c.get("no_effect_here") else "no"
 
 
 def comparison_markdown(t: dict, rows: list[dict]) -> str:
@@ -271,7 +277,7 @@ def comparison_markdown(t: dict, rows: list[dict]) -> str:
         lines.append(f"| {c['label']} | {LABELS[c['metric']]} | {c['paper']:.1f} | "
                      f"{c['paper_delta']:+.1f} | {c['ours']:.1f} | "
                      f"{_fmt_delta(c['delta'], c['delta_ci'])} | {p} | {c['units']} | "
-                     f"{_YES_NO.get(c['signs_agree'])} | "
+                     f"{_agree(c)} | "
                      f"{'yes' if c['ci_excludes_0'] else 'no'} |")
     return "\n".join(lines) + "\n"
 

@@ -137,11 +137,15 @@ def test_paper_comparison_sets_our_deltas_beside_the_papers():
     assert cmp[("baseline-2", "llm_match")]["signs_agree"] is None  # the paper's +0.0
     assert cmp[("dp", "llm_match")]["signs_agree"] is True  # +25 here, +3.4 there
     assert cmp[("dp+ahs", "llm_match_spl")]["signs_agree"] is False  # 0.0 here, -0.7 there
+    assert cmp[("dp+ahs", "llm_match_spl")]["no_effect_here"]
+    assert not cmp[("dp", "llm_match")]["no_effect_here"]
     assert ("baseline-1", "llm_match") not in cmp and ("blind", "llm_match") not in cmp
     assert len(cmp) == 2 * 10  # every row with a Δ in both tables, both metrics
     md = ab.comparison_markdown(t, ab.paper_comparison(t))
     assert "tab:ablation_aeqa_components" in md
     assert "| w/o DP | LLM-Match | 55.2 | -6.4 | 50.0 | -50.0 [-100.0, +0.0] |" in md
+    (line,) = [ln for ln in md.splitlines() if ln.startswith("| DP+AHS | LLM-Match SPL |")]
+    assert line.endswith("| no (Δ 0 here) | no |")
     # the paper's goal-oriented ablations are GOAT-Bench's: none for OVON
     ovon = [{"config": m, "task": "ovon", "episode_id": "e0", "sr": 1.0, "spl": 0.5}
             for m in ("ace", "no-ahs")]

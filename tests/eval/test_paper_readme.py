@@ -62,7 +62,7 @@ def test_publish_and_readme(tmp_path):
     assert "simulator seeds [0, 1]; 10 min wall on cpu: test (2 cores)" in text
     (c_lm, c_spl) = t["paper_comparison"]  # w/o HLP: ours -87.5 and -43.8, the paper's -2.3/-2.4
     assert c_lm["delta"] == -87.5 and c_lm["signs_agree"] and c_lm["ci_excludes_0"]
-    assert "2 Δs: the signs agree in 2, disagree in 0" in text
+    assert "2 Δs: the signs agree in 2, disagree in 0 (0 of them" in text
     assert "our CI excludes 0 in 2" in text
     assert "| 4 (eqa) | w/o HLP | llm_match | -2.3 | -87.5 [" in text
 
