@@ -62,10 +62,12 @@ def publish(run: Path, dest_root: Path = PAPER) -> Path:
 
 
 def _command(folder: Path) -> str:
-    """The invocation that made the table, from its first seed's run.json."""
+    """The invocation that made the table (the first, not a later ``--resume``), from its
+    first seed's run.json."""
     for sd in _seed_dirs(folder):
         if (sd / "run.json").is_file():
-            argv = json.loads((sd / "run.json").read_text()).get("provenance", {}).get("argv")
+            prov = json.loads((sd / "run.json").read_text()).get("provenance", {})
+            argv = prov.get("first", {}).get("argv") or prov.get("argv")
             if argv:
                 return "acejax " + " ".join(argv)
     return "(not recorded)"

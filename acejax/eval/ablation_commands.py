@@ -171,8 +171,15 @@ def main(args) -> int:
                 _write(out / f"table{n}_{task}_paper.md", text)
                 sys.stdout.write(text + "\n")
     from acejax.render.bench import device_label
+    wall = time.time() - t0
+    if s["resume"] and (out / "tables.json").is_file():  # the earlier invocations' time too
+        import json
+        try:
+            wall += float(json.loads((out / "tables.json").read_text()).get("wall_s", 0.0))
+        except (ValueError, OSError):
+            pass
     write_json(out / "tables.json", {"tables": built, "seeds": seeds or [s["vlm_seed"]],
-                                     "suite": s["suite"], "wall_s": round(time.time() - t0, 1),
+                                     "suite": s["suite"], "wall_s": round(wall, 1),
                                      "device": device_label()})
     sys.stdout.write(f"{len(records)} episodes in {time.time() - t0:.0f} s; results in {out}\n")
     return report_validity("acejax ablate", out, summary_rows, rate)
