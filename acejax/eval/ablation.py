@@ -30,9 +30,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from acejax.eval.analysis import paired_test
+from acejax.eval.intervals import MIN_N
 from acejax.eval.metrics import bootstrap_ci
 from acejax.eval.paper_values import paper_table
-from acejax.eval.intervals import MIN_N
 from acejax.eval.summary import LABELS, TASK_METRICS, fallback_counts
 
 
@@ -291,8 +291,8 @@ def _fmt_delta(d, ci) -> str:
 
 def _seeds(t: dict) -> list[str]:
     """The simulator seeds pooled in table ``t`` (empty for a one-seed run)."""
-    return sorted({sd for r in t["rows"] for m in t["metrics"] for sd in r.get(m + "_by_seed", {})},
-                  key=int)
+    return sorted({sd for r in t["rows"] for m in t["metrics"]
+                   for sd in r.get(m + "_by_seed", {})}, key=int)
 
 
 def table_markdown(t: dict) -> str:
