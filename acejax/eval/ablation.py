@@ -229,15 +229,19 @@ def build_table(records: list[dict], number: int, task: str, seed: int = 0) -> d
 
 def paper_comparison(t: dict) -> list[dict]:
     """Our Δ beside the paper's for every row of table ``t`` (from :func:`build_table`) that
-    both report, per metric: whether the signs agree and whether our CI excludes 0. Empty
-    where the paper has no such table (e.g. Table 5 on OVON)."""
+    both report against the same reference row, per metric: whether the signs agree and
+    whether our CI excludes 0. Empty where the paper has no such table (e.g. Table 5 on
+    OVON)."""
     paper = paper_table(t["table"], t["task"])
     if paper is None:
         return []
+    declared = {row.method: row.ref for row in TABLES[t["table"]].rows}
     out = []
     for r in t["rows"]:
         theirs = paper.rows.get(r["method"])
-        if theirs is None:
+        # a row whose reference is missing from the run was compared with an earlier row,
+        # not with the one the paper's Δ is against
+        if theirs is None or r["ref"] != declared.get(r["method"]):
             continue
         for m in t["metrics"]:
             value, pd = theirs.get(m, (None, None))

@@ -146,6 +146,9 @@ def test_paper_comparison_sets_our_deltas_beside_the_papers():
     assert "| w/o DP | LLM-Match | 55.2 | -6.4 | 50.0 | -50.0 [-100.0, +0.0] |" in md
     (line,) = [ln for ln in md.splitlines() if ln.startswith("| DP+AHS | LLM-Match SPL |")]
     assert line.endswith("| no (Δ 0 here) | no |")
+    # a subset run compares ACE with Baseline-2 (its nearest earlier row): not the paper's Δ
+    sub = ab.build_table(_records({"baseline-1", "baseline-2", "ace", "no-hlp"}), 4, "eqa")
+    assert {c["method"] for c in ab.paper_comparison(sub)} == {"baseline-2", "no-hlp"}
     # the paper's goal-oriented ablations are GOAT-Bench's: none for OVON
     ovon = [{"config": m, "task": "ovon", "episode_id": "e0", "sr": 1.0, "spl": 0.5}
             for m in ("ace", "no-ahs")]
