@@ -453,9 +453,9 @@ def suite_from_files(episode_paths, scene_dir=None, scenes=None,
     its category, as OVON's) keeps the instances the scan holds and lists each one it cannot
     in ``Suite.notes``; a goal with none left, or a description or image goal on such an
     instance, leaves its episode out (a GOAT episode whole: its subtasks run as one
-    sequence). When nothing is left,
-    :class:`NoEpisodeError` carries the lines. ``Suite.notes`` also holds one line per episode
-    or annotation file that uses names outside the vocabulary, with their counts.
+    sequence). When nothing is left, :class:`NoEpisodeError` carries the lines.
+    ``Suite.notes`` also holds one line per episode or annotation file that uses names
+    outside the vocabulary, with their counts.
     """
     tagged = _read_files(episode_paths)
     tasks = [(t, e) for t, e, _ in tagged]
