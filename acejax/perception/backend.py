@@ -15,7 +15,6 @@ repair retry, retries, caching and counting are the queue's job, identical for a
 from __future__ import annotations
 
 import abc
-import dataclasses
 from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
@@ -41,7 +40,8 @@ class Decoding:
             raise RequestError(f"Decoding.top_p={self.top_p}: must be in (0, 1]")
 
     def as_dict(self) -> dict:
-        return dataclasses.asdict(self)
+        return {"temperature": self.temperature, "max_tokens": self.max_tokens,
+                "top_p": self.top_p, "seed": self.seed}
 
 
 @dataclass(frozen=True, eq=False)
@@ -108,6 +108,10 @@ class Backend(abc.ABC):
     """
 
     model: str = "unknown"
+    # True for a backend that answers inside this process without I/O (the simulated VLM):
+    # the queue then calls it in order, without tasks, a semaphore or a timeout per call,
+    # which cost more than its answers; retries, repairs and fallbacks work as for any other.
+    in_process: bool = False
 
     def identity(self) -> dict:
         """JSON values naming everything about the backend that changes its answers (model,

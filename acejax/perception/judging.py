@@ -35,6 +35,7 @@ class RubricJudge(Backend):
     a backend that answers ``llm_match`` requests only."""
 
     model = "rubric-judge"
+    in_process = True
 
     def identity(self) -> dict:
         from acejax.perception.simulated import judge
@@ -57,6 +58,7 @@ class JudgeRouter(Backend):
     def __init__(self, agent: Backend, judge: Backend):
         self.agent, self.judge = agent, judge
         self.model = agent.model
+        self.in_process = agent.in_process and judge.in_process
 
     def __repr__(self) -> str:
         return f"JudgeRouter(agent={self.agent!r}, judge={self.judge!r})"

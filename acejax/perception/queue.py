@@ -251,12 +251,17 @@ class VLMQueue:
                 misses.append((key, env))
         if misses:
             await self.backend.prepare([env for _, env in misses])
-            try:
-                async with asyncio.TaskGroup() as tg:
-                    tasks = {key: tg.create_task(self._solve(env, key)) for key, env in misses}
-            except BaseExceptionGroup as group:
-                raise group.exceptions[0]
-            results.update({key: t.result() for key, t in tasks.items()})
+            if self.backend.in_process:
+                for key, env in misses:
+                    results[key] = await self._solve(env, key)
+            else:
+                try:
+                    async with asyncio.TaskGroup() as tg:
+                        tasks = {key: tg.create_task(self._solve(env, key))
+                                 for key, env in misses}
+                except BaseExceptionGroup as group:
+                    raise group.exceptions[0]
+                results.update({key: t.result() for key, t in tasks.items()})
             self._check_fallback_rate()
         out = []
         for i, key in enumerate(keys):
@@ -301,7 +306,10 @@ class VLMQueue:
     # ----------------------------------------------------------------- internals
 
     def _counter(self, kind: str) -> KindCounters:
-        return self.counters.setdefault(kind, KindCounters())
+        c = self.counters.get(kind)
+        if c is None:
+            c = self.counters[kind] = KindCounters()
+        return c
 
     def _trip(self, why: str) -> VLMUnavailableError:
         return VLMUnavailableError(f"VLM at {self.backend.endpoint()}: {why}; the run stopped "
@@ -376,9 +384,9 @@ class VLMQueue:
             async with self._semaphore():
                 c.calls += 1
                 try:
-                    comp = await asyncio.wait_for(
-                        self.backend.complete(env, repair=repair, timeout_s=self.timeout_s),
-                        self.timeout_s)
+                    call = self.backend.complete(env, repair=repair, timeout_s=self.timeout_s)
+                    comp = await (call if self.backend.in_process
+                                  else asyncio.wait_for(call, self.timeout_s))
                 except TimeoutError:
                     err = BackendError(f"no reply within {self.timeout_s:g} s", retryable=True,
                                        category="timeout")

@@ -34,6 +34,7 @@ scaled up (nearest for ids/depth, linear for colour): scaling adds no detail, an
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import math
 import re
@@ -171,12 +172,15 @@ class RenderKey:
     # ----------------------------------------------------------------- encoding
 
     def encode(self) -> str:
-        s = (f"{KEY_PREFIX} scene={self.scene} x={_fmt(self.x, _POS_DEC)} "
-             f"y={_fmt(self.y, _POS_DEC)} z={_fmt(self.z, _POS_DEC)} "
-             f"yaw={_fmt(self.yaw_deg, _ANG_DEC)} pitch={_fmt(self.pitch_deg, _ANG_DEC)} "
-             f"hfov={_fmt(self.hfov_deg, _ANG_DEC)} size={self.width}x{self.height}")
-        if self.crop is not None:
-            s += " crop=" + ",".join(_fmt(v, _CROP_DEC) for v in self.crop)
+        s = self.__dict__.get("_text")  # a key is immutable: its text is formatted once
+        if s is None:
+            s = (f"{KEY_PREFIX} scene={self.scene} x={_fmt(self.x, _POS_DEC)} "
+                 f"y={_fmt(self.y, _POS_DEC)} z={_fmt(self.z, _POS_DEC)} "
+                 f"yaw={_fmt(self.yaw_deg, _ANG_DEC)} pitch={_fmt(self.pitch_deg, _ANG_DEC)} "
+                 f"hfov={_fmt(self.hfov_deg, _ANG_DEC)} size={self.width}x{self.height}")
+            if self.crop is not None:
+                s += " crop=" + ",".join(_fmt(v, _CROP_DEC) for v in self.crop)
+            object.__setattr__(self, "_text", s)
         return s
 
     def __str__(self) -> str:
@@ -187,22 +191,9 @@ class RenderKey:
         """Inverse of :meth:`encode`; raises :class:`RenderKeyError` naming the key."""
         if isinstance(text, RenderKey):
             return text
-        m = _KEY_RE.match(text) if isinstance(text, str) else None
-        if m is None:
-            raise RenderKeyError(f"render key {text!r}: not of the form '{KEY_PREFIX} scene=... "
-                                 "x=... y=... z=... yaw=... pitch=... hfov=... size=WxH "
-                                 "[crop=x0,y0,x1,y1]'")
-        try:
-            num = {k: float(m.group(k)) for k in ("x", "y", "z", "yaw", "pitch", "hfov")}
-            crop = None
-            if m.group("crop") is not None:
-                crop = tuple(float(v) for v in m.group("crop").split(","))
-                if len(crop) != 4:
-                    raise ValueError("crop needs 4 numbers")
-        except ValueError as e:
-            raise RenderKeyError(f"render key {text!r}: bad number ({e})") from None
-        return RenderKey(m.group("scene"), num["x"], num["y"], num["z"], num["yaw"],
-                         num["pitch"], num["hfov"], int(m.group("w")), int(m.group("h")), crop)
+        if isinstance(text, str):
+            return _parse_text(text)
+        return _parse_text.__wrapped__(text)  # raises RenderKeyError
 
     # ----------------------------------------------------------------- geometry
 
@@ -251,6 +242,28 @@ class RenderKey:
         """Camera-to-world pose [4, 4] float32 (``acejax.render.camera.camera_pose``)."""
         return np.asarray(camera_pose(np.array([self.x, self.y], np.float32),
                                       np.float32(self.yaw_rad), self.z, self.pitch_deg))
+
+
+@functools.lru_cache(maxsize=1 << 16)
+def _parse_text(text) -> RenderKey:
+    """:meth:`RenderKey.parse` of a string (keys are immutable, so a parsed key is shared: the
+    host parses the same few thousand keys of a run many times)."""
+    m = _KEY_RE.match(text) if isinstance(text, str) else None
+    if m is None:
+        raise RenderKeyError(f"render key {text!r}: not of the form '{KEY_PREFIX} scene=... "
+                             "x=... y=... z=... yaw=... pitch=... hfov=... size=WxH "
+                             "[crop=x0,y0,x1,y1]'")
+    try:
+        num = {k: float(m.group(k)) for k in ("x", "y", "z", "yaw", "pitch", "hfov")}
+        crop = None
+        if m.group("crop") is not None:
+            crop = tuple(float(v) for v in m.group("crop").split(","))
+            if len(crop) != 4:
+                raise ValueError("crop needs 4 numbers")
+    except ValueError as e:
+        raise RenderKeyError(f"render key {text!r}: bad number ({e})") from None
+    return RenderKey(m.group("scene"), num["x"], num["y"], num["z"], num["yaw"],
+                     num["pitch"], num["hfov"], int(m.group("w")), int(m.group("h")), crop)
 
 
 def parse_key(key: str | RenderKey) -> RenderKey:

@@ -217,6 +217,32 @@ def test_concurrency_bound():
     assert be.max_in_flight == 3
 
 
+class InProcessBackend(ScriptedBackend):
+    in_process = True
+
+
+def test_in_process_backend_is_called_in_order_with_repairs_and_retries():
+    """An in-process backend (the simulated VLM) is asked one request at a time, in the order
+    of the step, without tasks or timeouts; repairs, retries and fallbacks work as before,
+    and the answers are those of the concurrent path."""
+    be = InProcessBackend({1: "The score is high.",
+                           3: BackendError("503", retryable=True, category="server"),
+                           6: BackendError("400 bad image", retryable=False)})
+    reqs = [cue(0), cue(1), cue(2), cue(1), cue(3), cue(4)]
+    with make_queue(be, concurrency=4) as q:
+        out = q.answer(reqs)
+    digests = [call[0].images[0].digest for call in be.calls]
+    order = [cue(i).view.digest for i in (0, 1, 1, 2, 2, 3, 4)]
+    assert digests == order and be.max_in_flight == 1
+    assert [r.source for r in out] == ["backend"] * 5 + ["fallback"]
+    assert [r.deduped for r in out] == [False, False, False, True, False, False]
+    c = q.counters["task_cue"]
+    assert (c.calls, c.repairs, c.retries, c.fallbacks) == (7, 1, 1, 1)
+    with make_queue(ScriptedBackend(), concurrency=4) as q:
+        concurrent = q.answer(reqs[:5])
+    assert [r.value for r in out[:5]] == [r.value for r in concurrent]
+
+
 def test_backoff_is_exponential_capped_and_deterministic():
     q = make_queue(ScriptedBackend(), backoff_s=0.5, backoff_max_s=4.0, jitter=0.5, seed=3)
     d = [q.backoff_delay("k", a) for a in range(1, 7)]

@@ -1,3 +1,4 @@
+import dataclasses
 import math
 
 import numpy as np
@@ -25,6 +26,19 @@ def test_encode_parse_round_trip_and_rounding():
     assert a.encode() == b.encode()
     assert RenderKey.parse(a.encode()).crop is None
     assert a.with_crop((0, 0, 1, 1)).crop is None  # the whole image is no crop
+
+
+def test_parsed_keys_are_shared_and_texts_formatted_once():
+    """Keys are immutable, so a run's repeated parses of one string share a key, and a key's
+    text is formatted once; a changed copy formats its own."""
+    s = "view/1 scene=h x=1.0000 y=2.0000 z=1.5000 yaw=90.000 pitch=-30.000 hfov=90.000 size=8x8"
+    a, b = RenderKey.parse(s), RenderKey.parse(s)
+    assert a is b and a.encode() == s and a.encode() is a.encode()
+    moved = dataclasses.replace(a, x=3.0)
+    assert moved.encode() == s.replace("x=1.0000", "x=3.0000") and a.encode() == s
+    assert moved == RenderKey.parse(moved.encode())
+    with pytest.raises(RenderKeyError):
+        RenderKey.parse(None)
 
 
 @pytest.mark.parametrize("bad", [

@@ -1,5 +1,6 @@
 """The simulated VLM's perception: size law, Crop+, grounding, determinism, presets."""
 
+import hashlib
 from functools import lru_cache
 
 import numpy as np
@@ -14,7 +15,9 @@ from acejax.perception.regions import cell_point_to_image
 from acejax.perception.simulated.backend import SimulatedVLM, Target
 from acejax.perception.simulated.priors import ANYWHERE, cooccurrence, typicality
 from acejax.perception.simulated.noise import (CONFUSABLE, PRESETS, SimPreset,
-                                                could_be_taken_for, recognition_probability)
+                                                could_be_taken_for, recognition_probability,
+                                                rng_for, stable_hash, stable_hasher,
+                                                uniform_for)
 from acejax.world import vocab
 
 from . import sim_helpers as H
@@ -174,6 +177,22 @@ def test_pointing_without_jitter_lands_on_the_target():
         assert could_be_taken_for(H.house().instances[hit].category, o.category)
         hits += 1
     assert hits >= 2
+
+
+def test_stable_hash_continues_a_shared_prefix():
+    """Draws that share leading parts may hash them once (``base``): the same digest, the same
+    draws, and the shared state is left as it was."""
+    one = (1).to_bytes(4, "little")
+    assert stable_hash("a", 7) == hashlib.sha256(one + b"a" + one + b"7").digest()
+    base = stable_hasher(3, "strong", "view/1 scene=h")
+    before = base.digest()
+    assert stable_hash(17, "see", base=base) == stable_hash(3, "strong", "view/1 scene=h", 17,
+                                                           "see")
+    assert uniform_for(17, "see", base=base) == uniform_for(3, "strong", "view/1 scene=h", 17,
+                                                           "see")
+    assert np.array_equal(rng_for(4, "read", base=base).random(5),
+                          rng_for(3, "strong", "view/1 scene=h", 4, "read").random(5))
+    assert base.digest() == before
 
 
 def test_deterministic_in_seed_and_content(views):

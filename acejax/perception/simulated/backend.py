@@ -240,6 +240,7 @@ class SimulatedVLM(Backend):
     # Images rendered per device call on a CPU, so one call's tables come over while the next
     # renders; an accelerator takes the renderer's largest batch.
     CPU_RENDER_CHUNK = 16
+    in_process = True
 
     def __init__(self, renderer: SceneRenderer, strength: str | SimPreset = "strong",
                  seed: int = 0, *, prompt_size: int = PROMPT_SIZE, cache_size: int = 4096):

@@ -333,9 +333,11 @@ def could_be_taken_for(true_category: str, label: str) -> bool:
 # --------------------------------------------------------------------------- deterministic noise
 
 
-def stable_hash(*parts) -> bytes:
-    """sha256 over the parts' reprs (str, int, float, bytes): the seed of every draw."""
-    h = hashlib.sha256()
+def stable_hasher(*parts, base=None):
+    """The sha256 state after the parts' reprs (str, int, float, bytes), continuing ``base``
+    (a state from this function, left as it was): draws that share leading parts hash them
+    once."""
+    h = hashlib.sha256() if base is None else base.copy()
     for p in parts:
         if isinstance(p, bytes):
             b = p
@@ -344,14 +346,19 @@ def stable_hash(*parts) -> bytes:
         else:
             b = str(p).encode()
         h.update(len(b).to_bytes(4, "little") + b)
-    return h.digest()
+    return h
 
 
-def rng_for(*parts) -> np.random.Generator:
+def stable_hash(*parts, base=None) -> bytes:
+    """sha256 over the parts' reprs (after ``base``'s): the seed of every draw."""
+    return stable_hasher(*parts, base=base).digest()
+
+
+def rng_for(*parts, base=None) -> np.random.Generator:
     """A numpy Generator seeded by :func:`stable_hash` of ``parts``."""
-    return np.random.default_rng(int.from_bytes(stable_hash(*parts)[:16], "little"))
+    return np.random.default_rng(int.from_bytes(stable_hash(*parts, base=base)[:16], "little"))
 
 
-def uniform_for(*parts) -> float:
+def uniform_for(*parts, base=None) -> float:
     """One uniform in [0, 1) determined by ``parts``."""
-    return int.from_bytes(stable_hash(*parts)[:8], "little") / 2.0 ** 64
+    return int.from_bytes(stable_hash(*parts, base=base)[:8], "little") / 2.0 ** 64

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from functools import lru_cache
 
 import jax
 import numpy as np
@@ -31,7 +32,8 @@ from acejax.perception.simulated import pixels, priors
 from acejax.perception.simulated.noise import (COLOR_NEIGHBOURS, SimPreset, confusable_with,
                                                confusion_probability, detail_factor,
                                                front_door_probability, perceived_depth_scale,
-                                               recognition_probability, rng_for, uniform_for)
+                                               recognition_probability, rng_for, stable_hasher,
+                                               uniform_for)
 from acejax.world.types import House
 
 FAR_DEPTH_M = 3.5  # beyond the coverage range (Eq. 21): space not yet inspected up close
@@ -230,6 +232,7 @@ def perceive(vis: VisibleInstances, table: SceneTable, p: SimPreset, seed: int) 
                                   p.color_confusion_max)
     size_m = np.sqrt(vis.count.astype(np.float64)) * vis.depth * depth_scale / vis.focal_px
     attrs = [table.attributes(int(i)) for i in vis.ids]
+    view = stable_hasher(seed, p.name, vis.source_key)  # the parts every draw here starts with
     out = []
     for r in range(vis.n):
         iid, a = int(vis.ids[r]), attrs[r]
@@ -238,12 +241,12 @@ def perceive(vis: VisibleInstances, table: SceneTable, p: SimPreset, seed: int) 
             out.append(Percept(r, iid, float(areas[r]), True, a.category, None, None, True,
                                **common))
             continue
-        u = uniform_for(seed, p.name, vis.source_key, iid, "see")
+        u = uniform_for(iid, "see", base=view)
         if u >= p_cat[r]:
             out.append(Percept(r, iid, float(areas[r]), False, None, None, None, False,
                                **common))
             continue
-        g = rng_for(seed, p.name, vis.source_key, iid, "read")
+        g = rng_for(iid, "read", base=view)
         label = a.category
         alts = confusable_with(a.category)
         if alts and g.random() < c_cat[r]:
@@ -294,6 +297,16 @@ class PlaceReading:
     noisy: dict = None  # room type -> evidence logit with this view's noise (None: no evidence)
 
 
+@lru_cache(maxsize=None)
+def _room_evidence(label: str) -> tuple[float, ...] | None:
+    """Log-likelihood ratio per room type (ROOM_TYPES order) of seeing ``label``, clipped to
+    ±2; None for a label found everywhere alike."""
+    typ = np.array([priors.typicality(label, t) for t in ROOM_TYPES])
+    if np.ptp(typ) <= 0:
+        return None
+    return tuple(float(v) for v in np.clip(np.log((typ + _EPS) / (typ.mean() + _EPS)), -2.0, 2.0))
+
+
 def perceive_place(vis: VisibleInstances, percepts: list[Percept], p: SimPreset,
                    seed: int) -> PlaceReading:
     """The room type an image shows, from the objects and fixtures recognised in it and
@@ -310,13 +323,12 @@ def perceive_place(vis: VisibleInstances, percepts: list[Percept], p: SimPreset,
             evidence = True
         if pc.label == "door":
             continue
-        typ = np.array([priors.typicality(pc.label, t) for t in ROOM_TYPES])
-        if np.ptp(typ) <= 0:
+        lr = _room_evidence(pc.label)
+        if lr is None:
             continue  # found everywhere alike: says nothing of the room
         evidence = True
-        lr = np.clip(np.log((typ + _EPS) / (typ.mean() + _EPS)), -2.0, 2.0)
         for t, v in zip(ROOM_TYPES, lr):
-            logits[t] += float(v)
+            logits[t] += v
     if not evidence:
         return PlaceReading("unknown", {})
     names = list(_PLACE_CANDIDATES)
