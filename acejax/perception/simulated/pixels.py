@@ -60,7 +60,12 @@ def _one(instance, depth, K, far_depth, n_ids: int, max_visible: int):
     seg = jnp.where(valid, f, I)  # slot I collects the pixels of no instance
     n = I + 1
     one = valid.astype(jnp.int32)
-    count = ops.segment_sum(one, seg, n)
+    # Integer sums over one segmentation share a scatter (on a CPU one scatter of four
+    # columns costs about what two of one column do).
+    d_cm = jnp.where(valid, jnp.round(d * DEPTH_UNITS_PER_M), 0.0).astype(jnp.int32)
+    sums = ops.segment_sum(jnp.stack([one, jnp.where(valid, xs, 0), jnp.where(valid, ys, 0),
+                                      d_cm], -1), seg, n)
+    count, sx, sy, depth_cm = sums[:, 0], sums[:, 1], sums[:, 2], sums[:, 3]
     x0 = ops.segment_min(jnp.where(valid, xs, _BIG), seg, n)
     y0 = ops.segment_min(jnp.where(valid, ys, _BIG), seg, n)
     x1 = ops.segment_max(jnp.where(valid, xs, -1), seg, n)
@@ -71,16 +76,12 @@ def _one(instance, depth, K, far_depth, n_ids: int, max_visible: int):
     cells = cells.reshape(n, GRID * GRID)
     # Anchor: nearest pixel to the centroid rounded to a pixel (integer arithmetic).
     c = jnp.maximum(count, 1)
-    sx = ops.segment_sum(jnp.where(valid, xs, 0), seg, n)
-    sy = ops.segment_sum(jnp.where(valid, ys, 0), seg, n)
     rx, ry = (2 * sx + c) // (2 * c), (2 * sy + c) // (2 * c)
     dist = jnp.where(valid, (xs - rx[seg]) ** 2 + (ys - ry[seg]) ** 2, _BIG)
     dmin = ops.segment_min(dist, seg, n)
     first = ops.segment_min(jnp.where(valid & (dist == dmin[seg]), pix, _BIG), seg, n)
     first = jnp.where(count > 0, first, 0)
     anchor = jnp.stack([first % W, first // W], -1)
-    depth_cm = ops.segment_sum(
-        jnp.where(valid, jnp.round(d * DEPTH_UNITS_PER_M), 0.0).astype(jnp.int32), seg, n)
     # Facing: |cos| of the back-projected neighbours' normal and the viewing ray.
     zz = depth
     jj = jnp.arange(W, dtype=jnp.float32)[None, :]
@@ -97,8 +98,8 @@ def _one(instance, depth, K, far_depth, n_ids: int, max_visible: int):
         zz[:-1, :-1] > 0)
     seg_f = jnp.where(same, cur, I).reshape(-1)
     q = jnp.where(same, jnp.round(cos * FACING_UNITS), 0.0).astype(jnp.int32).reshape(-1)
-    facing_q = ops.segment_sum(q, seg_f, n)
-    facing_n = ops.segment_sum(same.astype(jnp.int32).reshape(-1), seg_f, n)
+    facing = ops.segment_sum(jnp.stack([q, same.astype(jnp.int32).reshape(-1)], -1), seg_f, n)
+    facing_q, facing_n = facing[:, 0], facing[:, 1]
     # Support: (instance, instance just below) pairs along lower outlines, among the visible.
     a, b = instance[:-1, :], instance[1:, :]
     edge = (a >= 0) & (b != a)
