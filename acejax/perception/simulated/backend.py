@@ -240,6 +240,7 @@ class SimulatedVLM(Backend):
     # Images rendered per device call on a CPU, so one call's tables come over while the next
     # renders; an accelerator takes the renderer's largest batch.
     CPU_RENDER_CHUNK = 16
+    MATCH_MEMO = 1 << 18  # remembered (image, target) matchings before the memo starts over
     in_process = True
 
     def __init__(self, renderer: SceneRenderer, strength: str | SimPreset = "strong",
@@ -253,6 +254,7 @@ class SimulatedVLM(Backend):
         self._seen: OrderedDict[str, Seen] = OrderedDict()
         self._tables: dict[str, SceneTable] = {}
         self._digests: dict[str, str] = {}
+        self._matched: dict[tuple, tuple[Percept, ...]] = {}  # (image key, target, loose)
         self.stats = {"images_perceived": 0, "opaque_images": 0, "requests": 0}
         self._n_ids: int | None = None  # id slots of the pixel statistics
 
@@ -450,12 +452,20 @@ class SimulatedVLM(Backend):
                 return False
         return True
 
-    def _matches(self, seen: Seen, t: Target, loose: bool = False) -> list[Percept]:
-        """Matching percepts, largest first."""
+    def _matches(self, seen: Seen, t: Target, loose: bool = False) -> tuple[Percept, ...]:
+        """Matching percepts, largest first (remembered per image and target: the same
+        snapshots are screened for the same question at step after step)."""
         if t.category is None and t.color is None and t.anchor is None and not t.entrance:
-            return []
-        m = [p for p in seen.percepts if self.matches(seen, p, t, loose)]
-        return sorted(m, key=lambda p: (-p.area, p.instance))
+            return ()
+        memo = (seen.vis.key, t, loose)
+        m = self._matched.get(memo)
+        if m is None:
+            m = tuple(sorted((p for p in seen.percepts if self.matches(seen, p, t, loose)),
+                             key=lambda p: (-p.area, p.instance)))
+            if len(self._matched) >= self.MATCH_MEMO:
+                self._matched.clear()
+            self._matched[memo] = m
+        return m
 
     def read_answer(self, seen: Seen, pc: Percept, t: Target,
                     room: str | None = None) -> str | None:
