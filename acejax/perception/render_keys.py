@@ -294,6 +294,14 @@ class RenderedView:
 _camera_poses = jax.jit(camera_pose, static_argnums=(2, 3))
 
 
+@jax.jit
+def _scale_up(inst: jax.Array, depth: jax.Array, r: jax.Array, q: jax.Array):
+    """Nearest-neighbour lookup per image: out[b, i, j] = a[b, r[b, i], q[b, j]] for instance
+    i32 and depth f32 [nb, h, w], rows r i32 [nb, oh] and columns q i32 [nb, ow]."""
+    pick = jax.vmap(lambda a, rr, qq: a[rr[:, None], qq[None, :]])
+    return pick(inst, r, q), pick(depth, r, q)
+
+
 def _bucket(n: int) -> int:
     """Batch sizes are padded to powers of two so few programs get compiled."""
     return 1 << max(0, (n - 1).bit_length())
@@ -444,32 +452,51 @@ class SceneRenderer:
         K f32 [nb, 3, 3] of the output shape, source scales [n]), the batch padded to nb, a
         power of two, with copies of its first view. ``chunk``: keys per call (default
         ``max_batch``), so the host can work on one call's results while the next renders.
-        Not cached."""
+        Not cached.
+
+        One device program serves each output shape: a source coarser than its output (a
+        small crop) is rendered into the top-left corner of an output-sized image with its own
+        intrinsics, whose pixels there are exactly the source's, and scaled up from there.
+        Programs per source size instead would grow with every crop size a long run meets
+        (each compiled program also holds memory maps, which a process has a limited number
+        of)."""
         parsed = [parse_key(k) for k in keys]
         for k in parsed:
             if k.scene not in self._index:
                 raise RenderKeyError(f"render key {k.encode()!r}: unknown scene {k.scene!r}")
         groups: dict[tuple, list[int]] = {}
         for i, k in enumerate(parsed):
-            groups.setdefault(k.render_shape(size) + k.output_shape(size), []).append(i)
+            groups.setdefault(k.output_shape(size), []).append(i)
         step = min(chunk or self.max_batch, self.max_batch)
-        for (rh, rw, oh, ow), members in groups.items():
+        for (oh, ow), members in groups.items():
             for c in range(0, len(members), step):
                 rows = members[c:c + step]
-                obs = self._render_obs([parsed[i] for i in rows], rh, rw, False)
+                group = [parsed[i] for i in rows]
+                shapes = [k.render_shape(size) for k in group]
+                bh = max(oh, max(h for h, _ in shapes))
+                bw = max(ow, max(w for _, w in shapes))
+                obs = self._render_obs(group, bh, bw, False, source_shapes=shapes)
                 inst, depth = obs.instance[:, 0], obs.depth[:, 0]
-                if (oh, ow) != (rh, rw):
-                    r = jnp.asarray(np.minimum(((np.arange(oh) + 0.5) * rh / oh).astype(np.int64),
-                                               rh - 1))
-                    q = jnp.asarray(np.minimum(((np.arange(ow) + 0.5) * rw / ow).astype(np.int64),
-                                               rw - 1))
-                    inst, depth = inst[:, r][:, :, q], depth[:, r][:, :, q]
-                K = np.stack([parsed[i].K(oh, ow) for i in rows]).astype(np.float32)
+                if (bh, bw) != (oh, ow) or any(sh != (oh, ow) for sh in shapes):
+                    nb = inst.shape[0]
+                    r = np.zeros((nb, oh), np.int32)
+                    q = np.zeros((nb, ow), np.int32)
+                    for j, (rh, rw) in enumerate(shapes):  # nearest: ids stay ids
+                        r[j] = np.minimum(((np.arange(oh) + 0.5) * rh / oh).astype(np.int64),
+                                          rh - 1)
+                        q[j] = np.minimum(((np.arange(ow) + 0.5) * rw / ow).astype(np.int64),
+                                          rw - 1)
+                    r[len(rows):], q[len(rows):] = r[0], q[0]
+                    inst, depth = _scale_up(inst, depth, jnp.asarray(r), jnp.asarray(q))
+                K = np.stack([k.K(oh, ow) for k in group]).astype(np.float32)
                 K = np.concatenate([K, np.repeat(K[:1], inst.shape[0] - len(rows), 0)])
-                yield rows, inst, depth, K, [rw / ow] * len(rows)
+                yield rows, inst, depth, K, [rw / ow for _, rw in shapes]
 
-    def _render_obs(self, keys: Sequence[RenderKey], rh: int, rw: int, rgb: bool):
-        """One device call: Obs [nb, 1] of ``keys`` padded to a power of two (nb >= n)."""
+    def _render_obs(self, keys: Sequence[RenderKey], rh: int, rw: int, rgb: bool,
+                    source_shapes: Sequence[tuple[int, int]] | None = None):
+        """One device call: Obs [nb, 1] of ``keys`` at rh x rw, padded to a power of two
+        (nb >= n). ``source_shapes``: per key the (h, w) its intrinsics are for (default rh x
+        rw); a smaller one fills the image's top-left corner."""
         n = len(keys)
         nb = max(_bucket(n), _bucket(self.min_batch))
         T = np.zeros((nb, 1, 4, 4), np.float32)
@@ -478,7 +505,7 @@ class SceneRenderer:
         by_cam: dict[tuple[float, float], list[int]] = {}
         for i, k in enumerate(keys):
             by_cam.setdefault((k.z, k.pitch_deg), []).append(i)
-            K[i, 0] = k.K(rh, rw)
+            K[i, 0] = k.K(*(source_shapes[i] if source_shapes else (rh, rw)))
             idx[i] = self._index[k.scene]
         for (z, pitch), rows in by_cam.items():  # camera_pose takes height and tilt as scalars
             xy = np.zeros((nb, 2), np.float32)

@@ -109,6 +109,26 @@ def test_render_batch_crops_cache_and_upsampling():
     assert again[1] is full and again[0] is native
 
 
+def test_device_buffers_one_call_per_output_shape_equal_to_host_views():
+    """render_on_device renders every source size of an output shape in one call (a coarse
+    crop fills the corner of an output-sized image) and gives exactly what render() gives."""
+    r = H.renderer()
+    k = H.look_at(H.objects_of("sofa")[0].id, size=H.SOURCE)
+    keys = [k] + [k.with_crop((0.3, 0.3, 0.3 + s, 0.3 + s)) for s in (0.05, 0.11, 0.2, 0.5)]
+    assert len({c.render_shape() for c in keys}) == 4  # 360 (two keys), 64, 141, 256
+    assert {c.output_shape() for c in keys} == {(360, 360)}
+    calls = r.device_calls
+    out = list(r.render_on_device(keys))
+    assert r.device_calls - calls == 1 and len(out) == 1
+    rows, inst, depth, K, scales = out[0]
+    views = r.render(keys)
+    for j, i in enumerate(rows):
+        np.testing.assert_array_equal(np.asarray(inst[j]), views[i].instance)
+        np.testing.assert_array_equal(np.asarray(depth[j]), views[i].depth)
+        np.testing.assert_allclose(K[j], views[i].K)
+        assert scales[j] == pytest.approx(views[i].source_scale)
+
+
 def test_many_keys_one_call_and_openai_callable():
     r = H.renderer()
     keys = H.tour(5)
