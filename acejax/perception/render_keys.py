@@ -191,9 +191,9 @@ class RenderKey:
         """Inverse of :meth:`encode`; raises :class:`RenderKeyError` naming the key."""
         if isinstance(text, RenderKey):
             return text
-        if isinstance(text, str):
-            return _parse_text(text)
-        return _parse_text.__wrapped__(text)  # raises RenderKeyError
+        if not isinstance(text, str):
+            raise RenderKeyError(f"render key {text!r}: not a string")
+        return _parse_text(text)
 
     # ----------------------------------------------------------------- geometry
 
@@ -245,10 +245,10 @@ class RenderKey:
 
 
 @functools.lru_cache(maxsize=1 << 16)
-def _parse_text(text) -> RenderKey:
+def _parse_text(text: str) -> RenderKey:
     """:meth:`RenderKey.parse` of a string (keys are immutable, so a parsed key is shared: the
     host parses the same few thousand keys of a run many times)."""
-    m = _KEY_RE.match(text) if isinstance(text, str) else None
+    m = _KEY_RE.match(text)
     if m is None:
         raise RenderKeyError(f"render key {text!r}: not of the form '{KEY_PREFIX} scene=... "
                              "x=... y=... z=... yaw=... pitch=... hfov=... size=WxH "
