@@ -7,9 +7,11 @@
 3. looks the distinct keys up in the persistent cache (a cached value that no longer passes
    its schema is treated as a miss);
 4. sends the misses to the backend concurrently, at most ``concurrency`` at a time, each with
-   a timeout; timeouts, rate limits (429), server errors (5xx) and dropped connections are
-   retried with exponential backoff and jitter (a deterministic function of seed, key and
-   attempt, so runs are reproducible whatever the completion order);
+   a timeout (a backend that answers in-process, ``Backend.in_process``, is called for them
+   in order instead, without the tasks and timeouts); timeouts, rate limits (429), server
+   errors (5xx) and dropped connections are retried with exponential backoff and jitter (a
+   deterministic function of seed, key and attempt, so runs are reproducible whatever the
+   completion order);
 5. validates each reply against its kind's schema; an invalid reply gets one repair retry
    (the error is sent back asking for valid JSON); if that fails too, or the backend keeps
    failing, the kind's conservative fallback is returned, marked ``reliable=False``;

@@ -60,8 +60,8 @@ def _one(instance, depth, K, far_depth, n_ids: int, max_visible: int):
     seg = jnp.where(valid, f, I)  # slot I collects the pixels of no instance
     n = I + 1
     one = valid.astype(jnp.int32)
-    # Integer sums over one segmentation share a scatter (on a CPU one scatter of four
-    # columns costs about what two of one column do).
+    # Integer sums over one segmentation share a scatter (on a CPU four stacked columns cost
+    # ~1.5x one column, four separate ones ~2.5x).
     d_cm = jnp.where(valid, jnp.round(d * DEPTH_UNITS_PER_M), 0.0).astype(jnp.int32)
     sums = ops.segment_sum(jnp.stack([one, jnp.where(valid, xs, 0), jnp.where(valid, ys, 0),
                                       d_cm], -1), seg, n)
