@@ -96,7 +96,8 @@ def main(args) -> int:
     from acejax.run.commands import preflight, report_validity, write_summary
     from acejax.run.methods import method
     from acejax.run.sweep import write_json
-    from acejax.tasks.suites import SUITES, build_suite, is_suite_name
+    from acejax.tasks.suite_cache import load_suite
+    from acejax.tasks.suites import SUITES, is_suite_name
     try:
         s = resolve(args, "ablate", ABLATE_DEFAULTS)
         if not is_suite_name(s["suite"]):
@@ -116,7 +117,7 @@ def main(args) -> int:
         raise SystemExit(f"acejax ablate: {e}")
     out = Path(s["out"] or f"runs/ablate-{s['suite']}")
     t0 = time.time()
-    suite = build_suite(s["suite"], sim_config(s))
+    suite = load_suite(s["suite"], sim_config(s))
     tasks = ({"eqa"} if suite.questions else set()) | ({"ovon"} if suite.ovon else set()) | \
         ({"goat"} if suite.goat else set())
     if s["episodes"] is not None:  # jobs_for takes the first N episodes in this task order

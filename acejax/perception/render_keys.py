@@ -240,8 +240,8 @@ class RenderKey:
 
     def T_c2w(self) -> np.ndarray:
         """Camera-to-world pose [4, 4] float32 (``acejax.render.camera.camera_pose``)."""
-        return np.asarray(camera_pose(np.array([self.x, self.y], np.float32),
-                                      np.float32(self.yaw_rad), self.z, self.pitch_deg))
+        return np.asarray(_camera_poses(np.array([self.x, self.y], np.float32),
+                                        np.float32(self.yaw_rad), self.z, self.pitch_deg))
 
 
 @functools.lru_cache(maxsize=1 << 16)

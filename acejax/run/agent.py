@@ -54,6 +54,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import jax
 import numpy as np
 
 from acejax.config import ACEConfig, CameraConfig, PLACE_TYPES
@@ -76,6 +77,9 @@ APPROACH_RADIUS_M = 0.8  # stop this close to a located target (success needs â‰
 VERIFY_FAN_DEG = 45.0  # close-range views: facing the target and Â± this
 COMMIT_MATCH_M = 1.0  # the executed frontier persists while one of the new map is this close
 ARRIVED_M = 1e-3  # geodesic metres left at which a target counts as reached
+# One compiled program: called eagerly, project dispatched a dozen small ops per object crop
+# (several ms each, thousands a run); same bits as the eager call.
+_project = jax.jit(project)
 
 
 @dataclass
@@ -293,7 +297,7 @@ class SlotAgent:
     def _object_crop(self, key: RenderKey, position) -> ImageRef:
         """A crop of ``key``'s image around the projection of a 3-D object position."""
         K = np.asarray(key.K(key.height, key.width))
-        u, v, z = (float(a) for a in project(np.asarray(position, np.float32), K, key.T_c2w()))
+        u, v, z = (float(a) for a in _project(np.asarray(position, np.float32), K, key.T_c2w()))
         if z <= 0.05 or not (0 <= u < key.width and 0 <= v < key.height):
             return self._image(key)
         half = max(0.08, min(0.3, 0.6 / z))  # about 0.6 m of object, as a share of the image

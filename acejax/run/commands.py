@@ -221,8 +221,9 @@ def main(args) -> int:
     from acejax.run.experiment import manifest_of, resolve, run_settings, sim_config
     from acejax.run.manifest import check_settings, open_run_folder, write_run_json
     from acejax.run.methods import method
-    from acejax.tasks.suites import (FILES_SUITE, SUITES, NoEpisodeError, build_suite,
-                                      is_suite_name, suite_from_files)
+    from acejax.tasks.suite_cache import load_suite
+    from acejax.tasks.suites import (FILES_SUITE, SUITES, NoEpisodeError, is_suite_name,
+                                      suite_from_files)
     s = resolve(args, "run", RUN_COMMAND_DEFAULTS)
     methods = split_names(s["methods"])
     if not methods:
@@ -271,7 +272,7 @@ def main(args) -> int:
                 raise
             print_file_diagnostics(suite.notes, suite.dropped, len(suite))
         else:
-            suite = build_suite(s["suite"], sim)
+            suite = load_suite(s["suite"], sim)
         configs, jobs = jobs_for(suite, methods, s["episodes"])
         settings = run_settings(s, suite)
         manifest = {**early, "budget_eqa": settings.budget_eqa,

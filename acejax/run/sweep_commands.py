@@ -125,14 +125,14 @@ def _sweep(s, configs, axes, base, names, out: Path, ray_opts) -> int:
     from acejax.run.commands import (build_queue, check_not_sharded, queue_policy,
                                      report_validity, run_provenance, write_summary)
     from acejax.run.manifest import check_settings, write_run_json
-    from acejax.tasks.suites import build_suite
+    from acejax.tasks.suite_cache import load_suite
     check_not_sharded(out, s["resume"], ray_opts, "acejax sweep")
     early = manifest_of(s, command="sweep", method=s["method"], axes=names, random=s["random"],
                         seed=s["seed"], configs=sw.config_table(configs))
     check_settings(out, early, s["resume"])
     t0 = time.time()
     sim = sim_config(s)
-    suite = build_suite(s["suite"], sim)
+    suite = load_suite(s["suite"], sim)
     settings = run_settings(s, suite)
     manifest = {**early, "budget_eqa": settings.budget_eqa, "budget_goal": settings.budget_goal}
     _, jobs = sw.sweep_jobs(suite, configs, s["episodes"], s["method"])

@@ -1,0 +1,110 @@
+"""A persistent cache of built suites for acejax commands.
+
+:func:`~acejax.tasks.suites.build_suite` is deterministic in the suite's name, the
+:class:`~acejax.config.SimConfig` and the code, and it is slow on the host: houses, navigable
+grids, goal view points, questions filtered by their text-only predictability (the reference
+houses of :mod:`acejax.tasks.eqa`). On two CPU cores the ``demo`` suite takes ~10 s to build and
+aeqa-184 several times that, paid again by every run, resumed run, ablation and sweep. A built
+suite is pickled here and loaded by the next command instead.
+
+The key is the suite name, the SimConfig, the Python, NumPy and JAX versions, and a digest of
+every source file of the ``acejax`` package: any change of the code, not only of the generator,
+starts a new entry, so a stale suite is never loaded. A file that cannot be read back is rebuilt
+and replaced. Entries are pickles, trusted as the compile cache next to them is: a folder of the
+user's own.
+
+``ACEJAX_SUITE_CACHE``: the folder (default ``~/.cache/acejax/suites``); ``off`` disables it.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import json
+import logging
+import os
+import pickle
+import re
+import sys
+from pathlib import Path
+
+from acejax.config import SimConfig
+
+log = logging.getLogger(__name__)
+
+ENV = "ACEJAX_SUITE_CACHE"
+KEEP = 64  # newest entries kept; older ones are removed when one is written
+
+
+def cache_dir() -> Path | None:
+    """The folder the cache uses, or None when disabled."""
+    value = os.environ.get(ENV, "")
+    if value.lower() == "off":
+        return None
+    return Path(value).expanduser() if value else Path.home() / ".cache" / "acejax" / "suites"
+
+
+@functools.lru_cache(maxsize=1)
+def code_digest() -> str:
+    """sha256 of every ``.py`` file of the acejax package (relative path and bytes)."""
+    root = Path(__file__).resolve().parents[1]
+    h = hashlib.sha256()
+    for p in sorted(root.rglob("*.py")):
+        h.update(p.relative_to(root).as_posix().encode() + b"\0")
+        h.update(p.read_bytes())
+    return h.hexdigest()
+
+
+def entry_key(name: str, sim: SimConfig) -> str:
+    """The cache key of suite ``name`` built under ``sim`` by this code."""
+    import jax
+    import numpy as np
+    doc = {"suite": name, "sim": repr(sim), "code": code_digest(),
+           "python": sys.version, "numpy": np.__version__, "jax": jax.__version__}
+    return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()[:24]
+
+
+def entry_path(folder: Path, name: str, sim: SimConfig) -> Path:
+    stem = re.sub(r"[^A-Za-z0-9_.-]+", "_", name)[:80]
+    return folder / f"{stem}-{entry_key(name, sim)}.pkl"
+
+
+def load_suite(name: str, sim: SimConfig = SimConfig()):
+    """:func:`~acejax.tasks.suites.build_suite` through the cache: the stored suite when there
+    is one for this name, SimConfig and code, else a fresh build (then stored)."""
+    from acejax.tasks.suites import build_suite
+    folder = cache_dir()
+    if folder is None:
+        return build_suite(name, sim)
+    path = entry_path(folder, name, sim)
+    if path.is_file():
+        try:
+            with open(path, "rb") as f:
+                suite = pickle.load(f)
+            os.utime(path)  # recently used: kept by the pruning below
+            return suite
+        except Exception as e:  # a torn or foreign file: rebuild it
+            log.warning("suite cache: %s unreadable (%s); building the suite again", path, e)
+    suite = build_suite(name, sim)
+    _store(folder, path, suite)
+    return suite
+
+
+def _store(folder: Path, path: Path, suite) -> None:
+    """Write ``suite`` to ``path`` atomically and prune the folder to its newest KEEP entries;
+    a cache that cannot be written is skipped (the run goes on)."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
+        with open(tmp, "wb") as f:
+            pickle.dump(suite, f, protocol=pickle.HIGHEST_PROTOCOL)
+        os.replace(tmp, path)
+    except OSError as e:
+        log.warning("suite cache: cannot write %s (%s); not cached", path, e)
+        return
+    try:
+        entries = sorted(folder.glob("*.pkl"), key=lambda p: p.stat().st_mtime, reverse=True)
+        for old in entries[KEEP:]:
+            old.unlink(missing_ok=True)
+    except OSError:  # another process pruned at the same time
+        pass
