@@ -22,7 +22,7 @@ import json
 import shutil
 from pathlib import Path
 
-from acejax.eval.ablation import comparison_markdown, table_markdown
+from acejax.eval.ablation import comparison_markdown, levels_markdown, table_markdown
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "results" / "paper"
@@ -82,6 +82,8 @@ def _section(folder: Path) -> tuple[list[str], list[tuple[dict, dict]]]:
     pairs = []
     for t in doc["tables"]:
         lines += [table_markdown(t)]
+        if t.get("paper_levels"):
+            lines += [levels_markdown(t, t["paper_levels"])]
         if t.get("paper_comparison"):
             lines += [comparison_markdown(t, t["paper_comparison"])]
             pairs += [(t, c) for c in t["paper_comparison"]]

@@ -1,5 +1,11 @@
-"""Ablation and replacement tables in the layout of the paper's Tables 4-7 (§V-E, §V-F, §VI-A).
+"""The paper's result tables from one run's records: Tables 1-3 (main results, §V-B to §V-D),
+the ablation tables 4-6 (§V-E, §V-F) and the replacement table 7 (§VI-A).
 
+- Tables 1-3 (A-EQA, HM3D-OVON, GOAT-Bench): the two controls, Baseline-1, Baseline-2 and ACE,
+  with Δ of Baseline-2 against Baseline-1 and of ACE against Baseline-2 (the paper's Tables 1-3
+  compare ACE with other published methods, which have no offline analogue; Baseline-1 and -2
+  are the paper's own weaker decision strategies, §V-E). Table 3 breaks SR and SPL down by
+  goal type (object, description, image).
 - Table 4 (answer-oriented, LLM-Match and LLM-Match SPL) and Table 5 (goal-oriented, SR and
   SPL, DP = EVPLV): Baseline-1, Baseline-2, the progressive rows (DP w/o verify, DP, +AHS,
   +VFR, +HLP = full ACE) with Δ to the adjacent previous row, and the leave-one-out rows with Δ
@@ -82,38 +88,61 @@ def _component_rows(dp: str) -> tuple[Row, ...]:
 class Table:
     number: int
     title: str
-    goal: bool  # goal-oriented tasks (ovon, goat) rather than EQA
+    tasks: tuple[str, ...]  # the tasks it is built for
     rows: tuple[Row, ...]
+    by_goal_type: bool = False  # GOAT: metrics per goal type beside the overall ones
+    delta_rule: str = ("progressive rows against the previous row, leave-one-out rows against "
+                       "full ACE")
 
+
+_MAIN_ROWS = (
+    BLIND,
+    Row("baseline-1", "Baseline-1 (holistic)", (NA, NA, N, N), None, "baselines"),
+    Row("baseline-2", "Baseline-2 (separated)", (N, N, N, N), "baseline-1", "baselines"),
+    Row("ace", "ACE", (Y, Y, Y, Y), "baseline-2", "ours"),
+    ORACLE,
+)
+_MAIN_RULE = "Baseline-2 against Baseline-1, ACE against Baseline-2"
+GOAL_TYPES = ("object", "description", "image")
 
 TABLES: dict[int, Table] = {
-    4: Table(4, "Ablation of ACE components, answer-oriented (paper Table 4)", False,
+    1: Table(1, "Main results on A-EQA (paper Table 1)", ("eqa",), _MAIN_ROWS,
+             delta_rule=_MAIN_RULE),
+    2: Table(2, "Main results on HM3D-OVON (paper Table 2)", ("ovon",), _MAIN_ROWS,
+             delta_rule=_MAIN_RULE),
+    3: Table(3, "Main results on GOAT-Bench, by goal type (paper Table 3)", ("goat",),
+             _MAIN_ROWS, by_goal_type=True, delta_rule=_MAIN_RULE),
+    4: Table(4, "Ablation of ACE components, answer-oriented (paper Table 4)", ("eqa",),
              _component_rows("DP")),
-    5: Table(5, "Ablation of ACE components, goal-oriented (paper Table 5; DP = EVPLV)", True,
-             _component_rows("EVPLV")),
+    5: Table(5, "Ablation of ACE components, goal-oriented (paper Table 5; DP = EVPLV)",
+             ("ovon", "goat"), _component_rows("EVPLV")),
     6: Table(6, "Bbox-based localization against evidential visual points (paper Table 6)",
-             True, (BLIND, Row("ace-bbox", "ACE w. bbox", (Y, Y, Y, Y), "ace", "bbox"),
-                    Row("ace", "ACE", (Y, Y, Y, Y), None, "bbox"), ORACLE)),
+             ("ovon", "goat"), (BLIND, Row("ace-bbox", "ACE w. bbox", (Y, Y, Y, Y), "ace", "bbox"),
+                                Row("ace", "ACE", (Y, Y, Y, Y), None, "bbox"), ORACLE),
+             delta_rule="ACE w. bbox against ACE"),
 }
+MAIN_TABLES = (1, 2, 3)
+TABLE_CHOICES = "auto, main, all, 1, 2, 3, 4, 5, 6"
 
 
 def tables_for(spec: str, tasks: set[str]) -> list[int]:
-    """Table numbers for ``--table`` (auto | 4 | 5 | 6 | all) given the suite's tasks."""
-    goal = bool(tasks & {"ovon", "goat"})
+    """Table numbers for ``--table`` given the suite's tasks: auto (the ablations, 4 for EQA and
+    5 for goal tasks), main (those of Tables 1-3 the tasks have), all (main and 4-6), or one
+    number."""
+    applies = lambda t: bool(set(TABLES[t].tasks) & tasks)
     if spec == "auto":
-        out = ([4] if "eqa" in tasks else []) + ([5] if goal else [])
+        out = [t for t in (4, 5) if applies(t)]
+    elif spec == "main":
+        out = [t for t in MAIN_TABLES if applies(t)]
     elif spec == "all":
-        out = ([4] if "eqa" in tasks else []) + ([5, 6] if goal else [])
-    elif spec in ("4", "5", "6"):
+        out = [t for t in sorted(TABLES) if applies(t)]
+    elif spec in tuple(map(str, TABLES)):
         out = [int(spec)]
+        if not applies(out[0]):
+            raise AblationError(f"Table {spec} needs {' or '.join(TABLES[out[0]].tasks)} "
+                                f"episodes; the suite has {sorted(tasks)}")
     else:
-        raise AblationError(f"--table {spec!r}: one of auto, 4, 5, 6, all")
-    for t in out:
-        if TABLES[t].goal and not goal:
-            raise AblationError(f"Table {t} needs goal-oriented episodes (ovon, goat); the suite "
-                                f"has {sorted(tasks)}")
-        if not TABLES[t].goal and "eqa" not in tasks:
-            raise AblationError(f"Table {t} needs EQA questions; the suite has {sorted(tasks)}")
+        raise AblationError(f"--table {spec!r}: one of {TABLE_CHOICES}")
     if not out:
         raise AblationError(f"no table applies to tasks {sorted(tasks)}")
     return out
@@ -147,6 +176,13 @@ def unit_values(records: list[dict], task: str, metric: str) -> dict:
         else:
             out[r["episode_id"]] = float(r[metric])
     return out
+
+
+def goal_types(records: list[dict]) -> dict:
+    """{(episode, k): goal type} of the GOAT subtasks of ``records`` (unit keys as
+    :func:`unit_values`)."""
+    return {(r["episode_id"], k): s["goal_type"] for r in records if r["task"] == "goat"
+            for k, s in enumerate(r["subtasks"])}
 
 
 def paired_delta(a: dict, b: dict, n_boot: int = 2000, seed: int = 0):
@@ -184,9 +220,8 @@ def build_table(records: list[dict], number: int, task: str, seed: int = 0) -> d
     """Table ``number`` for ``task`` from one run's records: rows with marks, metrics, CIs and
     Δ to their reference rows (percent)."""
     table = TABLES[number]
-    if table.goal != (task != "eqa"):
-        raise AblationError(f"Table {number} is {'goal' if table.goal else 'answer'}-oriented; "
-                            f"task {task!r} is not")
+    if task not in table.tasks:
+        raise AblationError(f"Table {number} is built for {', '.join(table.tasks)}, not {task!r}")
     metrics = TASK_METRICS[task]
     by = {}
     for r in records:
@@ -222,9 +257,19 @@ def build_table(records: list[dict], number: int, task: str, seed: int = 0) -> d
                 entry[m + "_delta_ci"] = None if ci is None else [round(100 * c, 2) for c in ci]
                 entry[m + "_delta_p"] = None if p is None else float(f"{p:.4g}")
                 entry["matched"] = n
+            if table.by_goal_type:
+                types = goal_types(by[row.method])
+                entry[m + "_by_type"] = {}
+                for g in GOAL_TYPES:
+                    part = [v for k, v in vals.items() if types[k] == g]
+                    if part:
+                        mean, lo, hi = bootstrap_ci(part, seed=seed)
+                        entry[m + "_by_type"][g] = [round(100 * v, 2) for v in (mean, lo, hi)]
+                        entry.setdefault("units_by_type", {})[g] = len(part)
         out.append(entry)
     return {"table": number, "title": table.title, "task": task, "metrics": list(metrics),
-            "rows": out}
+            "rows": out, "delta_rule": table.delta_rule,
+            **({"goal_types": list(GOAL_TYPES)} if table.by_goal_type else {})}
 
 
 def paper_comparison(t: dict) -> list[dict]:
@@ -258,6 +303,38 @@ def paper_comparison(t: dict) -> list[dict]:
                         "no_effect_here": ours == 0,  # the two rows gave the same results
                         "ci_excludes_0": bool(ci) and (ci[0] > 0 or ci[1] < 0)})
     return out
+
+
+def paper_levels(t: dict) -> list[dict]:
+    """For the main tables (1-3): our value beside the paper's for every row and metric the
+    paper prints (blind and ACE; Baseline-1 and -2 on GOAT), with our 95% CI. The levels are
+    not expected to match (a simulated VLM in procedural houses against GPT-4o on HM3D); what
+    carries over is the ordering, which the Δs test."""
+    paper = paper_table(t["table"], t["task"])
+    if paper is None or t["table"] not in MAIN_TABLES:
+        return []
+    out = []
+    for r in t["rows"]:
+        for m in t["metrics"]:
+            value = paper.rows.get(r["method"], {}).get(m, (None, None))[0]
+            if value is not None:
+                out.append({"method": r["method"], "label": r["label"], "metric": m,
+                            "paper": value, "ours": r[m], "ci": r[m + "_ci"],
+                            "units": r["units"]})
+    return out
+
+
+def levels_markdown(t: dict, rows: list[dict]) -> str:
+    """:func:`paper_levels` as a Markdown table."""
+    paper = paper_table(t["table"], t["task"])
+    lines = [f"**Table {t['table']} ({t['task']}): our values beside the paper's `{paper.label}` "
+             f"({paper.benchmark}, GPT-4o on HM3D).** Percent; ours with its 95% bootstrap CI.",
+             "", "| Row | Metric | Paper | Ours [95% CI] | n |", "| --- | --- | --- | --- | --- |"]
+    for c in rows:
+        lo, hi = c["ci"]
+        lines.append(f"| {c['label']} | {LABELS[c['metric']]} | {c['paper']:.1f} | "
+                     f"{c['ours']:.1f} [{lo:.1f}, {hi:.1f}] | {c['units']} |")
+    return "\n".join(lines) + "\n"
 
 
 def _agree(c: dict) -> str:
@@ -308,8 +385,7 @@ def table_markdown(t: dict) -> str:
         if seeds:
             head.append(f"{LABELS[m]} per seed ({', '.join(seeds)})")
     head.append("fallbacks")
-    how = ("ACE w. bbox against ACE" if t["table"] == 6 else
-           "progressive rows against the previous row, leave-one-out rows against full ACE")
+    how = t.get("delta_rule", TABLES[t["table"]].delta_rule)
     pooled = (f" Units of {len(seeds)} simulator seeds pooled (a unit is a seed's episode; Δ "
               "pairs rows within a seed)." if seeds else "")
     lines = [f"**Table {t['table']}** ({t['task']}): {t['title']}. Δ: {how}, percentage points; "
@@ -336,7 +412,28 @@ def table_markdown(t: dict) -> str:
     few = [r["label"] for r in t["rows"] if r["units"] < MIN_N]
     if few:
         lines += ["", f"Fewer than {MIN_N} units in {', '.join(few)}: intervals not meaningful."]
+    if t.get("goal_types"):
+        lines += ["", *_by_type_markdown(t)]
     return "\n".join(lines) + "\n"
+
+
+def _by_type_markdown(t: dict) -> list[str]:
+    """Table 3's breakdown: each row's metrics per goal type (subtasks of that type as units)."""
+    types = t["goal_types"]
+    head = ["Method"] + [f"{g}: {LABELS[m]} [95% CI]" for g in types for m in t["metrics"]] + \
+        [f"n ({', '.join(types)})"]
+    lines = [f"By goal type ({', '.join(types)}), each over the subtasks of that type:", "",
+             "| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
+    for r in t["rows"]:
+        cells = [r["label"]]
+        for g in types:
+            for m in t["metrics"]:
+                v = r.get(m + "_by_type", {}).get(g)
+                cells.append("--" if v is None else f"{v[0]:.1f} [{v[1]:.1f}, {v[2]:.1f}]")
+        n = r.get("units_by_type", {})
+        cells.append(" / ".join(str(n.get(g, 0)) for g in types))
+        lines.append("| " + " | ".join(cells) + " |")
+    return lines
 
 
 def table_csv(t: dict) -> str:
@@ -344,11 +441,14 @@ def table_csv(t: dict) -> str:
     w = csv.writer(buf)
     ms = t["metrics"]
     seeds = _seeds(t)
+    types = t.get("goal_types", [])
     w.writerow(["table", "task", "method", "label", "section", "DP", "AHS", "VFR", "HLP", "units",
                 "ref", "vlm_requests", "vlm_fallbacks"]
                + [c for m in ms for c in (m, m + "_lo", m + "_hi", m + "_delta", m + "_delta_lo",
                                           m + "_delta_hi", m + "_delta_p",
-                                          *(f"{m}_seed{sd}" for sd in seeds))])
+                                          *(f"{m}_seed{sd}" for sd in seeds))]
+               + [c for g in types for c in (*(f"{m}_{g}{x}" for m in ms
+                                               for x in ("", "_lo", "_hi")), f"units_{g}")])
     blank = lambda v: "" if v is None else v
     for r in t["rows"]:
         line = [t["table"], t["task"], r["method"], r["label"], r["section"],
@@ -359,6 +459,10 @@ def table_csv(t: dict) -> str:
             by = r.get(m + "_by_seed", {})
             line += [r[m], *r[m + "_ci"], blank(r.get(m + "_delta")), *dci,
                      blank(r.get(m + "_delta_p")), *(blank(by.get(sd)) for sd in seeds)]
+        for g in types:
+            for m in ms:
+                line += r.get(m + "_by_type", {}).get(g) or ["", "", ""]
+            line.append(r.get("units_by_type", {}).get(g, 0))
         w.writerow(line)
     return buf.getvalue()
 

@@ -1,4 +1,4 @@
-"""Ablation tables in one batched run: ``acejax ablate --suite NAME [--table 4|5|6]``.
+"""The paper's tables in one batched run: ``acejax ablate --suite NAME [--table 1-6|main|all]``.
 
 Every row's configuration runs as slots of one run (OUT/episodes.jsonl, resumable); tables go to
 OUT as table<N>_<task>.md / .csv / .png and tables.json. With ``--vlm-set`` the suite runs once
@@ -21,8 +21,10 @@ ABLATE_DEFAULTS = {**RUN_DEFAULTS, "table": "auto", "rows": None, "vlm_set": Non
 
 def add_arguments(p) -> None:
     add_run_arguments(p)
-    p.add_argument("--table", default=None, help="auto (4 for EQA, 5 for goal tasks), 4, 5, 6 "
-                                                 "(ACE w. bbox) or all")
+    p.add_argument("--table", default=None,
+                   help="auto (ablations: 4 for EQA, 5 for goal tasks), main (1 A-EQA, 2 OVON, "
+                        "3 GOAT by goal type: blind, Baseline-1, Baseline-2, ACE, oracle), all, "
+                        "or one of 1-6 (6: ACE w. bbox)")
     p.add_argument("--rows", default=None,
                    help="comma-separated subset of the table's configurations")
     p.add_argument("--vlm-set", default=None,
@@ -156,7 +158,7 @@ def main(args) -> int:
     built = []
     for n in numbers:
         for task in sorted(tasks):
-            if ab.TABLES[n].goal != (task != "eqa"):
+            if task not in ab.TABLES[n].tasks:
                 continue
             t = ab.build_table(records, n, task)
             built.append(t)
@@ -165,10 +167,15 @@ def main(args) -> int:
             _write(stem.with_suffix(".csv"), ab.table_csv(t))
             _plot_table(t, stem.with_suffix(".png"))
             sys.stdout.write(ab.table_markdown(t) + "\n")
-            versus = ab.paper_comparison(t)
+            versus, levels = ab.paper_comparison(t), ab.paper_levels(t)
+            text = ""
+            if levels:
+                t["paper_levels"] = levels
+                text += ab.levels_markdown(t, levels) + "\n"
             if versus:
                 t["paper_comparison"] = versus
-                text = ab.comparison_markdown(t, versus)
+                text += ab.comparison_markdown(t, versus)
+            if text:
                 _write(out / f"table{n}_{task}_paper.md", text)
                 sys.stdout.write(text + "\n")
     from acejax.render.bench import device_label

@@ -2,6 +2,12 @@
 
 Transcribed from ``shared/paper/ace-paper.tex`` (GPT-4o as the VLM throughout):
 
+- Table 1 (``tab:aeqa_main``): A-EQA 184-subset; of its rows, blind GPT-4o (LLM-Match only)
+  and ACE have offline analogues (the others are published methods).
+- Table 2 (``tab:hm3dovon_main``): HM3D-OVON; ACE.
+- Table 3 (``tab:goat_full_subset``): GOAT-Bench 278-subset; ACE, with Baseline-1 and -2 from
+  Table 5, which reports them on the same subset with the same VLM (ACE's Δ to Baseline-2 is
+  the difference of the printed values).
 - Table 4 (``tab:ablation_aeqa_components``): A-EQA 41-subset, LLM-Match and LLM-Match SPL.
 - Table 5 (``tab:ablation_goat_components``): GOAT-Bench 278-subset, SR and SPL (DP = EVPLV).
 - Table 6 (``tab:evp_bbox_comparison``): GOAT-Bench 278-subset, ACE w. bbox against ACE.
@@ -37,6 +43,21 @@ def _rows(metrics, table) -> dict:
 
 _EQA = ("llm_match", "llm_match_spl")
 _NAV = ("sr", "spl")
+
+MAIN: dict[int, PaperTable] = {
+    1: PaperTable("tab:aeqa_main", "A-EQA 184-subset", "eqa", _EQA, _rows(_EQA, {
+        "blind": ((35.9, None),),  # GPT-4o from the question alone; no SPL printed
+        "ace": ((60.4, None), (50.2, None)),
+    })),
+    2: PaperTable("tab:hm3dovon_main", "HM3D-OVON", "ovon", _NAV, _rows(_NAV, {
+        "ace": ((54.4, None), (32.8, None)),
+    })),
+    3: PaperTable("tab:goat_full_subset", "GOAT-Bench 278-subset", "goat", _NAV, _rows(_NAV, {
+        "baseline-1": ((68.8, None), (41.7, None)),  # Table 5
+        "baseline-2": ((69.3, +0.5), (43.2, +1.5)),  # Table 5
+        "ace": ((76.3, +7.0), (50.5, +7.3)),  # Δ not printed: 76.3-69.3, 50.5-43.2
+    })),
+}
 
 ABLATIONS: dict[int, PaperTable] = {
     4: PaperTable("tab:ablation_aeqa_components", "A-EQA 41-subset", "eqa", _EQA, _rows(_EQA, {
@@ -77,5 +98,5 @@ ABLATIONS: dict[int, PaperTable] = {
 def paper_table(number: int, task: str) -> PaperTable | None:
     """The paper's version of our Table ``number`` on ``task``, if it reports one (its
     goal-oriented ablations are on GOAT-Bench only)."""
-    t = ABLATIONS.get(number)
+    t = MAIN.get(number) or ABLATIONS.get(number)
     return t if t is not None and t.task == task else None

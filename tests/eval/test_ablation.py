@@ -1,4 +1,4 @@
-"""Ablation tables (Tables 4-7 layout) from hand-made records."""
+"""The paper's tables (main results 1-3, ablations 4-7) from hand-made records."""
 
 import csv
 import io
@@ -71,7 +71,7 @@ def test_table5_scores_goat_subtasks_and_table6_compares_with_ace():
     t6 = ab.build_table(recs, 6, "goat")  # no control ran: their rows are left out
     assert [r["method"] for r in t6["rows"]] == ["ace-bbox", "ace"]
     assert t6["rows"][0]["sr_delta"] == -50.0 and t6["rows"][0]["units"] == 4
-    with pytest.raises(ab.AblationError, match="goal-oriented"):
+    with pytest.raises(ab.AblationError, match="built for ovon, goat, not 'eqa'"):
         ab.build_table(recs, 5, "eqa")
     with pytest.raises(ab.AblationError, match="no records"):
         ab.build_table(recs, 4, "eqa")
@@ -160,11 +160,22 @@ def test_paper_comparison_sets_our_deltas_beside_the_papers():
 
 def test_tables_for_and_methods_for():
     assert ab.tables_for("auto", {"eqa", "goat"}) == [4, 5]
-    assert ab.tables_for("all", {"ovon"}) == [5, 6]
-    with pytest.raises(ab.AblationError, match="needs goal-oriented"):
+    assert ab.tables_for("all", {"ovon"}) == [2, 5, 6]
+    assert ab.tables_for("main", {"eqa", "goat"}) == [1, 3]
+    assert ab.tables_for("all", {"eqa", "ovon", "goat"}) == [1, 2, 3, 4, 5, 6]
+    assert ab.tables_for("3", {"goat"}) == [3]
+    with pytest.raises(ab.AblationError, match="needs ovon or goat episodes"):
         ab.tables_for("6", {"eqa"})
-    with pytest.raises(ab.AblationError, match="needs EQA"):
+    with pytest.raises(ab.AblationError, match="needs eqa episodes"):
         ab.tables_for("4", {"goat"})
+    with pytest.raises(ab.AblationError, match="needs goat episodes"):
+        ab.tables_for("3", {"eqa", "ovon"})
+    with pytest.raises(ab.AblationError, match="one of auto, main, all"):
+        ab.tables_for("7", {"eqa"})
+    assert ab.methods_for([1]) == ["blind", "baseline-1", "baseline-2", "ace", "oracle"]
+    # the main tables' configurations are a subset of Table 4's, in the same order, so a run
+    # of Table 4 restricted to them (--rows) holds Table 1 (same configuration indices)
+    assert ab.methods_for([4], ab.methods_for([1])) == ab.methods_for([1])
     assert ab.methods_for([5, 6])[-1] == "ace-bbox" and len(ab.methods_for([5, 6])) == 14
     assert ab.methods_for([4])[0] == "blind" and ab.methods_for([6]) == ["blind", "ace-bbox",
                                                                          "ace", "oracle"]
@@ -210,3 +221,63 @@ def test_vlm_set_tables_from_experiment_files():
         ab.parse_vlm_set([{"vlm": "openai", "model": "m", "url": "x"}])
     with pytest.raises(ab.AblationError, match="needs a model"):
         ab.parse_vlm_set([{"vlm": "openai"}])
+
+
+def goat_typed(config, eid, subtasks):
+    """A GOAT record from (goal type, success, spl) per subtask."""
+    return {"config": config, "task": "goat", "episode_id": eid,
+            "subtasks": [{"goal_type": g, "success": s, "spl": p} for g, s, p in subtasks]}
+
+
+def test_main_tables_compare_ace_with_baseline2_and_goat_by_goal_type():
+    t1 = ab.build_table(_records(), 1, "eqa")
+    rows = {r["method"]: r for r in t1["rows"]}
+    assert list(rows) == ["blind", "baseline-1", "baseline-2", "ace", "oracle"]
+    assert rows["ace"]["ref"] == "baseline-2" and rows["ace"]["llm_match_delta"] == 50.0
+    assert rows["baseline-2"]["llm_match_delta"] == 25.0 and rows["blind"]["ref"] is None
+    assert "Baseline-2 against Baseline-1, ACE against Baseline-2" in ab.table_markdown(t1)
+    with pytest.raises(ab.AblationError, match="built for goat"):
+        ab.build_table(_records(), 3, "eqa")
+    recs = [goat_typed("ace", "e0", [("object", 1, 0.5), ("image", 0, 0.0),
+                                     ("description", 1, 1.0)]),
+            goat_typed("ace", "e1", [("object", 0, 0.0), ("object", 1, 0.25)]),
+            goat_typed("baseline-2", "e0", [("object", 0, 0.0), ("image", 0, 0.0),
+                                            ("description", 1, 0.5)]),
+            goat_typed("baseline-2", "e1", [("object", 0, 0.0), ("object", 1, 0.25)])]
+    t3 = ab.build_table(recs, 3, "goat")
+    ace, b2 = t3["rows"][1], t3["rows"][0]
+    assert (ace["method"], b2["method"]) == ("ace", "baseline-2")
+    assert ace["sr"] == 60.0 and ace["sr_delta"] == 20.0 and ace["units"] == 5
+    # by goal type: object subtasks (1, 0, 1) -> SR 66.67, SPL (0.5 + 0 + 0.25) / 3 = 25
+    assert ace["sr_by_type"]["object"][0] == pytest.approx(66.67)
+    assert ace["spl_by_type"]["object"][0] == 25.0
+    assert ace["sr_by_type"]["image"][0] == 0.0 and ace["spl_by_type"]["description"][0] == 100.0
+    assert ace["units_by_type"] == {"object": 3, "description": 1, "image": 1}
+    md = ab.table_markdown(t3)
+    assert "By goal type (object, description, image)" in md
+    assert "| ACE | 66.7 [" in md and md.rstrip().endswith("| 3 / 1 / 1 |")
+    rows = list(csv.DictReader(io.StringIO(ab.table_csv(t3))))
+    assert rows[1]["method"] == "ace" and float(rows[1]["spl_description"]) == 100.0
+    assert rows[1]["units_image"] == "1"
+
+
+def test_main_tables_beside_the_papers_values_and_deltas():
+    t1 = ab.build_table(_records(), 1, "eqa")
+    levels = {(c["method"], c["metric"]): c for c in ab.paper_levels(t1)}
+    # the paper's Table 1: blind GPT-4o 35.9 (no SPL), ACE 60.4 / 50.2
+    assert set(levels) == {("blind", "llm_match"), ("ace", "llm_match"), ("ace", "llm_match_spl")}
+    assert levels[("ace", "llm_match")]["paper"] == 60.4 and levels[("ace", "llm_match")]["ours"] == 100.0
+    assert ab.paper_comparison(t1) == []  # no Baseline row on the 184-subset
+    assert "| Blind (task text only) | LLM-Match | 35.9 | 0.0 [0.0, 0.0] | 2 |" in \
+        ab.levels_markdown(t1, ab.paper_levels(t1))
+    recs = [goat("baseline-1", "e", [1, 0]), goat("baseline-2", "e", [1, 1]), goat("ace", "e", [1, 1])]
+    t3 = ab.build_table([dict(r, subtasks=[dict(s, goal_type="object") for s in r["subtasks"]])
+                         for r in recs], 3, "goat")
+    cmp = {(c["method"], c["metric"]): c for c in ab.paper_comparison(t3)}
+    # Baseline-1 and -2 from the paper's Table 5 (same subset); ACE's Δ 76.3 - 69.3
+    assert cmp[("baseline-2", "sr")]["paper_delta"] == 0.5 and cmp[("baseline-2", "sr")]["delta"] == 50.0
+    assert cmp[("ace", "sr")]["paper_delta"] == 7.0 and cmp[("ace", "sr")]["delta"] == 0.0
+    assert cmp[("ace", "spl")]["paper_delta"] == 7.3
+    assert len(ab.paper_levels(t3)) == 6
+    # the ablation tables print no level comparison
+    assert ab.paper_levels(ab.build_table(_records(), 4, "eqa")) == []
