@@ -47,8 +47,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _suite(task: str, jobs: int, houses: int, seed: int, sim):
-    from acejax.tasks.suites import build_suite
-    return build_suite(f"procedural:{task}={jobs},houses={houses},seed={seed}", sim)
+    from acejax.tasks.suite_cache import load_suite  # the build is not what a row times
+    return load_suite(f"procedural:{task}={jobs},houses={houses},seed={seed}", sim)
 
 
 def _mesh_bank(suite, sim, folder: Path):

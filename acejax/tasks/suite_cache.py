@@ -7,17 +7,19 @@ houses of :mod:`acejax.tasks.eqa`). On two CPU cores the ``demo`` suite takes ~1
 aeqa-184 several times that, paid again by every run, resumed run, ablation and sweep. A built
 suite is pickled here and loaded by the next command instead.
 
-The key is the suite name, the SimConfig, the Python, NumPy and JAX versions, and a digest of
-every source file of the ``acejax`` package: any change of the code, not only of the generator,
-starts a new entry, so a stale suite is never loaded. A file that cannot be read back is rebuilt
-and replaced. Entries are pickles, trusted as the compile cache next to them is: a folder of the
-user's own.
+The key is the suite name, the SimConfig, the NumPy and SciPy versions and a digest of every
+source file of the ``acejax`` package: any change of the code, not only of the generator, starts
+a new entry, so a stale suite is never loaded. The bank's device arrays are stored as NumPy
+arrays and put on the default device when loaded, so an entry serves CPU and GPU processes and
+any JAX version alike. A file that cannot be read back is rebuilt and replaced. Entries are
+pickles, trusted as the compile cache next to them is: a folder of the user's own.
 
 ``ACEJAX_SUITE_CACHE``: the folder (default ``~/.cache/acejax/suites``); ``off`` disables it.
 """
 
 from __future__ import annotations
 
+import copy
 import functools
 import hashlib
 import json
@@ -25,7 +27,6 @@ import logging
 import os
 import pickle
 import re
-import sys
 from pathlib import Path
 
 from acejax.config import SimConfig
@@ -57,11 +58,30 @@ def code_digest() -> str:
 
 def entry_key(name: str, sim: SimConfig) -> str:
     """The cache key of suite ``name`` built under ``sim`` by this code."""
-    import jax
     import numpy as np
+    import scipy
     doc = {"suite": name, "sim": repr(sim), "code": code_digest(),
-           "python": sys.version, "numpy": np.__version__, "jax": jax.__version__}
+           "numpy": np.__version__, "scipy": scipy.__version__}
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()[:24]
+
+
+_DEVICE_FIELDS = ("geometry", "boxes", "reachable")  # SceneBank's device arrays
+
+
+def _moved(suite, put):
+    """A shallow copy of ``suite`` whose bank's device arrays went through ``put`` (leaf-wise);
+    the houses, grids and episodes are shared, not copied."""
+    import jax
+    bank = copy.copy(suite.bank)
+    moved = {}
+    for f in _DEVICE_FIELDS:
+        v = getattr(bank, f)
+        if v is not None:
+            moved.setdefault(id(v), jax.tree.map(put, v))  # boxes is geometry: moved once
+            setattr(bank, f, moved[id(v)])
+    out = copy.copy(suite)
+    out.bank = bank
+    return out
 
 
 def entry_path(folder: Path, name: str, sim: SimConfig) -> Path:
@@ -80,9 +100,10 @@ def load_suite(name: str, sim: SimConfig = SimConfig()):
     if path.is_file():
         try:
             with open(path, "rb") as f:
-                suite = pickle.load(f)
+                stored = pickle.load(f)
             os.utime(path)  # recently used: kept by the pruning below
-            return suite
+            import jax.numpy as jnp
+            return _moved(stored, jnp.asarray)
         except Exception as e:  # a torn or foreign file: rebuild it
             log.warning("suite cache: %s unreadable (%s); building the suite again", path, e)
     suite = build_suite(name, sim)
@@ -96,8 +117,9 @@ def _store(folder: Path, path: Path, suite) -> None:
     try:
         folder.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
+        import numpy as np
         with open(tmp, "wb") as f:
-            pickle.dump(suite, f, protocol=pickle.HIGHEST_PROTOCOL)
+            pickle.dump(_moved(suite, np.asarray), f, protocol=pickle.HIGHEST_PROTOCOL)
         os.replace(tmp, path)
     except OSError as e:
         log.warning("suite cache: cannot write %s (%s); not cached", path, e)

@@ -3,6 +3,8 @@
 import logging
 import pickle
 
+import jax
+import numpy as np
 import pytest
 
 from acejax.config import CameraConfig, SimConfig
@@ -62,7 +64,22 @@ def test_unreadable_entry_is_rebuilt_and_replaced(folder, caplog):
     with caplog.at_level(logging.WARNING, logger=suite_cache.__name__):
         suite = suite_cache.load_suite(NAME)
     assert "unreadable" in caplog.text
-    assert _canonical(pickle.loads(path.read_bytes())) == _canonical(suite)
+    assert _canonical(suite_cache.load_suite(NAME)) == _canonical(suite)  # replaced
+
+
+def test_entries_hold_host_arrays_and_load_onto_the_device(folder):
+    """An entry is portable between CPU and GPU processes: NumPy arrays on disk, device
+    arrays (the BoxScene shared by geometry and boxes) once loaded."""
+    suite_cache.load_suite(NAME)
+    (path,) = folder.glob("*.pkl")
+    stored = pickle.loads(path.read_bytes())
+    assert isinstance(stored.bank.reachable, np.ndarray)
+    assert isinstance(stored.bank.geometry.lo, np.ndarray)
+    loaded = suite_cache.load_suite(NAME)
+    assert isinstance(loaded.bank.reachable, jax.Array)
+    assert isinstance(loaded.bank.geometry.lo, jax.Array)
+    assert loaded.bank.boxes is loaded.bank.geometry
+    np.testing.assert_array_equal(np.asarray(loaded.bank.reachable), stored.bank.reachable)
 
 
 def test_off_builds_and_writes_nothing(monkeypatch, tmp_path):
