@@ -1,5 +1,6 @@
 """The persistent cache of built suites (acejax.tasks.suite_cache)."""
 
+import gzip
 import logging
 import pickle
 
@@ -37,7 +38,7 @@ def test_folder_from_the_environment(monkeypatch, tmp_path):
 def test_second_load_is_the_stored_suite_and_equals_a_build(folder, monkeypatch):
     built = suites.build_suite(NAME)
     first = suite_cache.load_suite(NAME)
-    assert len(list(folder.glob("*.pkl"))) == 1
+    assert len(list(folder.glob("*.pkl.gz"))) == 1
 
     def no_build(*a, **k):
         raise AssertionError("a cached suite was built again")
@@ -71,8 +72,8 @@ def test_entries_hold_host_arrays_and_load_onto_the_device(folder):
     """An entry is portable between CPU and GPU processes: NumPy arrays on disk, device
     arrays (the BoxScene shared by geometry and boxes) once loaded."""
     suite_cache.load_suite(NAME)
-    (path,) = folder.glob("*.pkl")
-    stored = pickle.loads(path.read_bytes())
+    (path,) = folder.glob("*.pkl.gz")
+    stored = pickle.loads(gzip.decompress(path.read_bytes()))
     assert isinstance(stored.bank.reachable, np.ndarray)
     assert isinstance(stored.bank.geometry.lo, np.ndarray)
     loaded = suite_cache.load_suite(NAME)
@@ -86,14 +87,14 @@ def test_off_builds_and_writes_nothing(monkeypatch, tmp_path):
     monkeypatch.setenv(suite_cache.ENV, "off")
     monkeypatch.chdir(tmp_path)
     assert suite_cache.load_suite(NAME).goat
-    assert not list(tmp_path.rglob("*.pkl"))
+    assert not list(tmp_path.rglob("*.pkl.gz"))
 
 
 def test_folder_is_pruned_to_the_newest_entries(folder, monkeypatch):
     folder.mkdir(parents=True)
     for i in range(5):
-        (folder / f"old-{i}.pkl").write_bytes(b"x")
+        (folder / f"old-{i}.pkl.gz").write_bytes(b"x")
     monkeypatch.setattr(suite_cache, "KEEP", 3)
     suite_cache.load_suite(NAME)
-    left = sorted(p.name for p in folder.glob("*.pkl"))
+    left = sorted(p.name for p in folder.glob("*.pkl.gz"))
     assert len(left) == 3 and suite_cache.entry_path(folder, NAME, SimConfig()).name in left
