@@ -217,7 +217,7 @@ def write_plots(out: Path, bank, records: list[dict], jobs) -> None:
 
 
 def main(args) -> int:
-    from acejax.run.distributed import ray_options, require_ray
+    from acejax.run.distributed import PROCESSES, ray_options, require_ray
     from acejax.run.experiment import manifest_of, resolve, run_settings, sim_config
     from acejax.run.manifest import check_settings, open_run_folder, write_run_json
     from acejax.run.methods import method
@@ -240,7 +240,7 @@ def main(args) -> int:
     elif s["episodes_file"] or s["scene_dir"]:
         raise SystemExit("acejax run: --episodes-file / --scene-dir go with --suite files")
     ray_opts = ray_options(s)
-    if ray_opts is not None:
+    if ray_opts is not None and ray_opts.address != PROCESSES:
         require_ray()
     if s["devices"] is not None:  # before any work; with --ray each worker has its own devices
         from acejax.run.sharding import check_split, slot_sharding
@@ -278,15 +278,22 @@ def main(args) -> int:
         manifest = {**early, "budget_eqa": settings.budget_eqa,
                     "budget_goal": settings.budget_goal}
         if ray_opts is not None:
+            from acejax.perception.judging import describe_judge
             from acejax.run.distributed import VLMSpec, run_sharded
-            write_run_json(out, manifest, s["resume"], run_provenance("run", s))
+            # the shards' backend, built here only to be described (no cache, no request)
+            probe = build_queue(s["vlm"], suite.bank, s["model"], s["base_url"], s["vlm_seed"],
+                                None, queue_policy(s), s["judge_model"], s["judge_base_url"])
+            try:
+                judge = describe_judge(probe.backend)
+                write_run_json(out, manifest, s["resume"], run_provenance("run", s, probe))
+            finally:
+                probe.close()
             run = run_sharded(jobs, configs, suite.bank, sim, settings, out,
                               VLMSpec(s["vlm"], s["model"], s["base_url"], s["vlm_seed"],
                                       s["judge_model"], s["judge_base_url"]),
                               ray_opts, resume=s["resume"], cache_path=s["cache"],
                               plan_settings=manifest)
             records = run.records
-            judge = {"model": s["judge_model"] or "agent", "base_url": s["judge_base_url"]}
             tot = run.totals()
             counts = [tot.get(k, 0) for k in ("requests", "sent", "cache_hits", "deduped",
                                               "fallbacks")]

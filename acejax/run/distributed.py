@@ -1,4 +1,5 @@
-"""Shards of a suite or sweep as Ray tasks: ``acejax run/sweep --ray ADDRESS [--shards N]``.
+"""Shards of a suite or sweep as Ray tasks: ``acejax run/sweep --ray ADDRESS [--shards N]``,
+or as processes of this machine without Ray (``--ray processes``).
 
 The job list is split by :func:`acejax.run.shards.split_jobs`; each shard is one Ray task
 (:func:`run_shard`, ``num_gpus``/``num_cpus`` per task) that runs an ordinary resumable
@@ -8,6 +9,12 @@ it after its worker died (``retries``) continues where it stopped, and ``--resum
 run re-submits only the shards whose records are incomplete. Each task runs in a fresh worker
 process (``max_calls=1``): JAX binds to the devices Ray assigned (``CUDA_VISIBLE_DEVICES``) when
 it is first imported, so a process must not serve two shards.
+
+``--ray processes`` runs the same shards as a pool of fresh processes of this machine
+(``concurrent.futures``, spawned, one shard a process), all at once: for a host whose cores
+outnumber what one process's Python keeps busy, e.g. one GPU with sixteen cores, where a run is
+bound by its host half. With a GPU each process gets ``1/shards`` of its memory (less 10%);
+a shard whose process died is run again ``retries`` times, resuming its folder.
 
 When every shard has finished, :func:`run_sharded` merges the records into ``OUT/episodes.jsonl``
 (every job exactly once, in the run's job order; duplicates or missing jobs are refused) and the
@@ -51,6 +58,7 @@ from acejax.run.shards import (ShardError, check_plan, make_plan, merge_records,
                                write_json_atomic, write_records_atomic)
 
 CACHE_MODES = ("auto", "shared", "per-shard")
+PROCESSES = "processes"  # --ray value: shards as local processes, no Ray
 INSTALL_HINT = "pip install 'acejax[ray]'"
 COUNTERS_SCOPE = ("requests answered by the completed invocations of every shard, summed over "
                   "shards (an invocation killed before its end is missing; per-episode "
@@ -83,9 +91,10 @@ class RayOptions:
     """How to run shards on Ray.
 
     address: passed to ``ray.init``: "auto" (a cluster started with ``ray start``), "local"
-        (start one on this machine), "HOST:PORT" or "ray://HOST:10001" (Ray client).
+        (start one on this machine), "HOST:PORT" or "ray://HOST:10001" (Ray client); or
+        "processes" (:data:`PROCESSES`: no Ray, a process of this machine per shard).
     shards: number of shards; None: the stored plan's on resume, else as many as the cluster
-        fits (GPUs / gpus, or CPUs / cpus).
+        fits (GPUs / gpus, or CPUs / cpus; processes: this machine's CPUs / cpus).
     gpus, cpus: Ray resources of one shard task; gpus None: 1 if the cluster has GPUs, else 0.
         A fraction of a GPU limits JAX's preallocation to that fraction (less 10%).
     cache: "auto", "shared" or "per-shard" (module docstring).
@@ -122,7 +131,9 @@ def add_ray_arguments(p) -> None:
     """``--ray`` and the shard options (defaults None, so experiment files can set them)."""
     p.add_argument("--ray", default=None, metavar="ADDRESS",
                    help="run shards of the job list as Ray tasks: auto (a running cluster), "
-                        "local (start one here), HOST:PORT or ray://HOST:PORT; needs acejax[ray]")
+                        "local (start one here), HOST:PORT or ray://HOST:PORT (needs "
+                        "acejax[ray]); or processes: one process of this machine per shard, "
+                        "all at once, without Ray")
     p.add_argument("--shards", type=int, default=None,
                    help="number of shards for --ray (default: what the cluster fits)")
     p.add_argument("--shard-gpus", type=float, default=None,
@@ -310,7 +321,8 @@ def run_sharded(jobs: list[Job], configs, bank, sim, settings, out, vlm: VLMSpec
     from acejax.perception.cache import ResponseCache, UnionStats, union_caches
     from acejax.run.records import read_records
     from acejax.run.sweep import merge_counters
-    ray = require_ray()
+    processes = options.address == PROCESSES
+    ray = None if processes else require_ray()
     if not jobs:
         raise ShardError("a sharded run needs at least one job")
     if bank.boxes is None:
@@ -325,27 +337,36 @@ def run_sharded(jobs: list[Job], configs, bank, sim, settings, out, vlm: VLMSpec
     if resume and (out / "episodes.jsonl").exists() and not plan_path(out).exists():
         raise ShardError(f"{out} holds a run that was not sharded (no {plan_path(out).name} in "
                          f"{plan_path(out).parent}); resume it without --ray")
-    owner = connect(options.address)
+    owner = False if processes else connect(options.address)
     try:
-        resources = ray.cluster_resources()
-        gpus = options.gpus
-        if gpus is None:
-            gpus = 1.0 if resources.get("GPU", 0) > 0 else 0.0
-        for res, need in (("GPU", gpus), ("CPU", options.cpus)):
-            if need > resources.get(res, 0):
-                log.write(f"acejax: warning: a shard asks for {need:g} {res} but the Ray cluster "
-                          f"has {resources.get(res, 0):g}; shards wait until nodes with enough "
-                          "join\n")
         n = options.shards or (stored_shard_count(out) if resume else None)
-        if n is None:
-            fit = resources.get("GPU", 0) / gpus if gpus > 0 else resources.get("CPU", 1) / options.cpus
-            n = max(1, int(fit + 1e-9))
+        if processes:
+            if n is None:
+                n = max(1, int((os.cpu_count() or 1) / options.cpus + 1e-9))
+            gpus = options.gpus
+            if gpus is None:  # the processes share this machine's accelerator, if any
+                import jax
+                gpus = 1.0 / n if jax.default_backend() != "cpu" else 0.0
+        else:
+            resources = ray.cluster_resources()
+            gpus = options.gpus
+            if gpus is None:
+                gpus = 1.0 if resources.get("GPU", 0) > 0 else 0.0
+            for res, need in (("GPU", gpus), ("CPU", options.cpus)):
+                if need > resources.get(res, 0):
+                    log.write(f"acejax: warning: a shard asks for {need:g} {res} but the Ray "
+                              f"cluster has {resources.get(res, 0):g}; shards wait until nodes "
+                              "with enough join\n")
+            if n is None:
+                fit = resources.get("GPU", 0) / gpus if gpus > 0 else \
+                    resources.get("CPU", 1) / options.cpus
+                n = max(1, int(fit + 1e-9))
         parts = split_jobs(jobs, n, settings.budget_eqa, settings.budget_goal)
         plan = make_plan(jobs, parts, dict(plan_settings or {}))
         check_plan(out, plan, resume)
         mode = options.cache
         if mode == "auto":
-            mode = "shared" if _single_host(ray, options.address) else "per-shard"
+            mode = "shared" if processes or _single_host(ray, options.address) else "per-shard"
         dest = Path(cache_path).absolute() if cache_path else out / "vlm-cache.sqlite"
         ResponseCache(dest).close()  # created once here, not by shards racing each other
 
@@ -365,12 +386,16 @@ def run_sharded(jobs: list[Job], configs, bank, sim, settings, out, vlm: VLMSpec
             if 0 < gpus < 1:
                 env = (("XLA_PYTHON_CLIENT_MEM_FRACTION", f"{0.9 * gpus:.3f}"),)
             work = ShardWork(bank, sim, tuple(configs), settings, vlm, mode, str(dest), seed, env)
-            log.write(f"acejax: {len(parts)} shards on Ray ({options.address}; {gpus:g} GPU, "
+            venue = "processes of this machine (" if processes else f"Ray ({options.address}; "
+            log.write(f"acejax: {len(parts)} shards on {venue}{gpus:g} GPU, "
                       f"{options.cpus:g} CPU each; {mode} VLM cache): running "
                       f"{', '.join(str(k) for k in pending)}"
                       + (f"; {len(done)} finished before" if done else "") + "\n")
-            union = _submit_and_wait(ray, work, parts, local, pending, gpus, options, dest,
-                                     info, log)
+            if processes:
+                union = _run_processes(work, parts, local, pending, options, dest, info, log)
+            else:
+                union = _submit_and_wait(ray, work, parts, local, pending, gpus, options, dest,
+                                         info, log)
         earlier = [local[k] / "vlm-cache.sqlite" for k in sorted(done)
                    if (local[k] / "vlm-cache.sqlite").exists()]
         if mode == "per-shard" and earlier:
@@ -418,28 +443,116 @@ def _submit_and_wait(ray, work, parts, local, pending, gpus, options, dest, info
                 failed[k] = _reason(e)
                 log.write(f"acejax: shard {k} failed: {failed[k]}\n")
                 continue
-            if res.cache_rows is not None:
-                with ResponseCache(dest) as c:
-                    union = union + c.add_rows(res.cache_rows)
-            folder = local[k]
-            write_json_atomic(folder / "vlm_counters.json",
-                              {"scope": "requests answered by the completed invocations of "
-                                        "this shard", "kinds": res.counters})
-            if read_records(folder / "episodes.jsonl") != res.records:
-                write_records_atomic(folder / "episodes.jsonl", res.records)  # no shared FS
-            info[k].update(host=res.host, attempt=res.attempt, wall_s=round(res.wall_s, 1),
-                           max_rss_mb=round(res.max_rss_mb))
-            log.write(f"acejax: shard {k}: {len(res.records)} episodes on {res.host} in "
-                      f"{res.wall_s:.0f} s (run {res.attempt}, peak {res.max_rss_mb:.0f} MB)\n")
+            union = union + _store_result(res, local[k], dest, info[k], log)
     except BaseException:
         for ref in waiting:
             ray.cancel(ref, force=True)
         raise
+    _raise_failed(failed, parts)
+    return union
+
+
+def _store_result(res: ShardResult, folder: Path, dest: Path, info: dict, log):
+    """Keep one finished shard's records, counters and (per-shard) cache entries; returns the
+    UnionStats of uniting its cache into ``dest``."""
+    from acejax.perception.cache import ResponseCache, UnionStats
+    from acejax.run.records import read_records
+    union = UnionStats()
+    if res.cache_rows is not None:
+        with ResponseCache(dest) as c:
+            union = c.add_rows(res.cache_rows)
+    write_json_atomic(folder / "vlm_counters.json",
+                      {"scope": "requests answered by the completed invocations of this shard",
+                       "kinds": res.counters})
+    if read_records(folder / "episodes.jsonl") != res.records:
+        write_records_atomic(folder / "episodes.jsonl", res.records)  # no shared FS
+    info.update(host=res.host, attempt=res.attempt, wall_s=round(res.wall_s, 1),
+                max_rss_mb=round(res.max_rss_mb))
+    log.write(f"acejax: shard {res.index}: {len(res.records)} episodes on {res.host} in "
+              f"{res.wall_s:.0f} s (run {res.attempt}, peak {res.max_rss_mb:.0f} MB)\n")
+    return union
+
+
+def _raise_failed(failed: dict, parts) -> None:
     if failed:
         lines = "; ".join(f"shard {k} ({len(parts[k])} jobs): {r}" for k, r in sorted(failed.items()))
         raise ShardFailedError(f"{len(failed)} of {len(parts)} shards failed ({lines}); the "
                                "finished shards are kept: rerun with --resume to re-submit the "
                                "others, each resuming its folder")
+
+
+def _shard_process(env: tuple, work_blob: bytes, task: ShardTask, body) -> None:
+    """Entry of a shard's process (``--ray processes``): set the shard's environment, then
+    unpickle its work (which starts JAX), run ``body`` (:func:`run_shard`) and leave the
+    outcome in ``FOLDER/result.pkl``: ("ok", ShardResult) or ("error", reason)."""
+    import pickle
+    for name, value in env:
+        os.environ[name] = value
+    try:
+        outcome = ("ok", body(pickle.loads(work_blob), task))
+    except Exception as e:
+        outcome = ("error", _reason(e))
+    path = Path(task.folder) / "result.pkl"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_bytes(pickle.dumps(outcome))
+    os.replace(tmp, path)
+
+
+def _run_processes(work, parts, local, pending, options, dest, info, log):
+    """Run the pending shards as processes of this machine, all at once (spawned: a forked
+    JAX is unsafe), storing each result as its process ends. A shard whose process died
+    (no result) runs again, resuming its folder, up to ``options.retries`` times; one that
+    raised is not retried (as on Ray). Interrupted, the parent ends every shard process."""
+    import multiprocessing
+    import pickle
+    from multiprocessing.connection import wait
+
+    from acejax.perception.cache import UnionStats
+    ctx = multiprocessing.get_context("spawn")
+    blob = pickle.dumps(work)
+    body = run_shard  # looked up now, so a test can stand in for it
+    union, failed, runs, procs = UnionStats(), {}, {k: 0 for k in pending}, {}
+
+    def start(k: int) -> None:
+        (local[k] / "result.pkl").unlink(missing_ok=True)
+        p = ctx.Process(target=_shard_process, name=f"acejax-shard-{k}",
+                        args=(work.env, blob, ShardTask(k, str(local[k]), tuple(parts[k])), body))
+        p.start()
+        procs[k] = p
+        runs[k] += 1
+
+    try:
+        for k in pending:
+            start(k)
+        while procs:
+            wait([p.sentinel for p in procs.values()])
+            for k in [k for k, p in procs.items() if p.exitcode is not None]:
+                p = procs.pop(k)
+                path = local[k] / "result.pkl"
+                if not path.exists():
+                    if runs[k] <= options.retries:
+                        log.write(f"acejax: shard {k}: its process died (exit code "
+                                  f"{p.exitcode}); running it again ({runs[k]} of "
+                                  f"{options.retries}), resuming its folder\n")
+                        start(k)
+                    else:
+                        failed[k] = f"its process died (exit code {p.exitcode})"
+                        log.write(f"acejax: shard {k} failed: {failed[k]}\n")
+                    continue
+                status, value = pickle.loads(path.read_bytes())
+                path.unlink()
+                if status == "ok":
+                    union = union + _store_result(value, local[k], dest, info[k], log)
+                else:
+                    failed[k] = value
+                    log.write(f"acejax: shard {k} failed: {value}\n")
+    finally:
+        for p in procs.values():  # only on an interrupt or error of this process
+            p.terminate()
+        for p in procs.values():
+            p.join()
+    _raise_failed(failed, parts)
     return union
 
 

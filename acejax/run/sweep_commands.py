@@ -90,7 +90,7 @@ def write_text(path: Path, text: str) -> None:
 def main(args) -> int:
     from acejax.run import sweep as sw
     from acejax.run.commands import preflight
-    from acejax.run.distributed import ray_options, require_ray
+    from acejax.run.distributed import PROCESSES, ray_options, require_ray
     from acejax.run.methods import method as named_method
     from acejax.tasks.suites import SUITES, is_suite_name
     try:
@@ -104,7 +104,7 @@ def main(args) -> int:
         else:
             configs = sw.grid_configs(base, axes, s["method"])
         ray_opts = ray_options(s)
-        if ray_opts is not None:
+        if ray_opts is not None and ray_opts.address != PROCESSES:
             require_ray()
         preflight(s)
     except ValueError as e:

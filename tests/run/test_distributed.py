@@ -1,5 +1,6 @@
 """Shards on a local Ray cluster of two worker processes: `acejax run --ray` and `acejax sweep
---ray` give the records and summaries of a single-process run; a killed shard resumes.
+--ray` give the records and summaries of a single-process run; a killed shard resumes. The
+same without Ray (`--ray processes`).
 
 Tiny runs (budget 3, 64² renders, B = 2). The single-process baselines run first as
 subprocesses and fill a JAX compilation cache that the Ray workers (started by this module with
@@ -7,6 +8,7 @@ the same environment) reuse, so the shards do not compile again.
 """
 
 import argparse
+import io
 import json
 import os
 import signal
@@ -171,3 +173,60 @@ def test_shard_options_are_checked():
                       ({"retries": -1}, "--shard-retries")]:
         with pytest.raises(ConfigError, match=match):
             RayOptions(**kw)
+
+
+# ---------------------------------------------------------------- --ray processes (no Ray)
+
+
+def test_run_as_two_processes_of_this_machine_matches_one_process(monkeypatch, tmp_path):
+    """Without Ray, and with Ray unavailable: the shards run as two spawned processes sharing
+    one VLM cache, and the merged records and summary are a single process's."""
+    monkeypatch.setitem(sys.modules, "ray", None)
+    env = {**os.environ, "ACEJAX_COMPILE_CACHE": str(tmp_path / "xla")}
+    monkeypatch.setenv("ACEJAX_COMPILE_CACHE", str(tmp_path / "xla"))  # the shards load it
+    base, sharded = tmp_path / "base", tmp_path / "sharded"
+    _baseline(RUN, base, env)
+    args = _args(commands, RUN[1:] + ["--out", str(sharded), "--ray", "processes", "--shards",
+                                      "2"])
+    assert commands.main(args) == 0
+    want, got = read_records(base / "episodes.jsonl"), read_records(sharded / "episodes.jsonl")
+    assert len(got) == len({r["job_id"] for r in got}) == 2
+    assert _by_id(got, PAYMENT) == _by_id(want, PAYMENT)
+    assert json.loads((sharded / "summary.json").read_text()) == json.loads(
+        (base / "summary.json").read_text())
+    workers = [json.loads((sharded / "shards" / str(k) / "worker.json").read_text())
+               for k in (0, 1)]
+    assert len({w["pid"] for w in workers} | {os.getpid()}) == 3  # a process each
+    assert not (sharded / "shards" / "0" / "vlm-cache.sqlite").exists()  # one shared cache
+
+
+def _dies_once(work, task):
+    """A shard body whose first run kills its process (as the OOM killer would)."""
+    from acejax.run.distributed import ShardResult
+    mark = Path(task.folder) / "ran-once"
+    if not mark.exists():
+        Path(task.folder).mkdir(parents=True, exist_ok=True)
+        mark.write_text("")
+        os._exit(9)
+    return ShardResult(task.index, [], [], None, "here", os.getpid(), 2, 0.0, 1.0)
+
+
+def test_a_shard_whose_process_died_runs_again(monkeypatch, tmp_path):
+    from acejax.run import distributed as D
+    from acejax.run.distributed import RayOptions, ShardFailedError
+    parts = [["a"], ["b"]]
+    local = {k: tmp_path / str(k) for k in (0, 1)}
+    info = {k: {"index": k} for k in (0, 1)}
+    work = D.ShardWork(None, None, (), None, D.VLMSpec())
+    monkeypatch.setattr(D, "run_shard", _dies_once)  # spawned children import it by name
+    log = io.StringIO()
+    D._run_processes(work, parts, local, [0, 1], RayOptions(D.PROCESSES, retries=1),
+                     tmp_path / "c.sqlite", info, log)
+    assert log.getvalue().count("its process died (exit code 9); running it again") == 2
+    assert all(info[k]["attempt"] == 2 for k in (0, 1))
+    for k in (0, 1):
+        (local[k] / "ran-once").unlink()
+    with pytest.raises(ShardFailedError, match=r"2 of 2 shards failed.*its process died "
+                                               r"\(exit code 9\)"):
+        D._run_processes(work, parts, local, [0, 1], RayOptions(D.PROCESSES, retries=0),
+                         tmp_path / "c.sqlite", info, io.StringIO())
