@@ -12,15 +12,17 @@ import sys
 import time
 from pathlib import Path
 
+from acejax.run.distributed import RAY_DEFAULTS, add_ray_arguments
 from acejax.run.experiment import (RUN_DEFAULTS, ExperimentError, add_run_arguments,
                                    manifest_of, resolve, run_settings, sim_config)
 
-ABLATE_DEFAULTS = {**RUN_DEFAULTS, "table": "auto", "rows": None, "vlm_set": None,
-                   "methods": "ace", "vlm_seeds": None}
+ABLATE_DEFAULTS = {**RUN_DEFAULTS, **RAY_DEFAULTS, "table": "auto", "rows": None,
+                   "vlm_set": None, "methods": "ace", "vlm_seeds": None}
 
 
 def add_arguments(p) -> None:
     add_run_arguments(p)
+    add_ray_arguments(p)  # each configuration table's run (and each seed's) sharded
     p.add_argument("--table", default=None,
                    help="auto (ablations: 4 for EQA, 5 for goal tasks), main (1 A-EQA, 2 OVON, "
                         "3 GOAT by goal type: blind, Baseline-1, Baseline-2, ACE, oracle), all, "
@@ -67,28 +69,39 @@ def _write(path: Path, text: str) -> None:
 def _run(s, suite, methods, out: Path, vlm: str, model, price_model=None,
          base_url=None, resume: bool | None = None) -> list[dict]:
     from acejax.run import sweep as sw
-    from acejax.run.commands import build_queue, jobs_for, queue_policy, run_provenance
+    from acejax.run.commands import (build_queue, check_not_sharded, jobs_for, queue_policy,
+                                     run_provenance)
+    from acejax.run.distributed import VLMSpec, ray_options, run_sharded
     from acejax.run.manifest import open_run_folder, write_run_json
     resume = s["resume"] if resume is None else resume
+    ray_opts = ray_options(s)
     lock = open_run_folder(out, resume, "acejax ablate")
     try:
+        check_not_sharded(out, resume, ray_opts, "acejax ablate")
         sim, settings = sim_config(s), run_settings(s, suite)
         base_url = base_url or s["base_url"]
         here = {**s, "vlm": vlm, "model": model, "base_url": base_url}
         manifest = manifest_of(here, command="ablate", methods=methods, price_model=price_model,
                                budget_eqa=settings.budget_eqa, budget_goal=settings.budget_goal)
         configs, jobs = jobs_for(suite, methods, s["episodes"])
+        cache = s["cache"] if s["cache"] and not s["vlm_set"] else out / "vlm-cache.sqlite"
+        # sharded: the shards' backend, built here only to be described (no cache, no request)
         queue = build_queue(vlm, suite.bank, model, base_url, s["vlm_seed"],
-                            s["cache"] if s["cache"] and not s["vlm_set"]
-                            else out / "vlm-cache.sqlite", queue_policy(s),
+                            None if ray_opts else cache, queue_policy(s),
                             s["judge_model"], s["judge_base_url"])
         if price_model:
             queue.price_model = price_model
         try:
             write_run_json(out, manifest, resume, run_provenance("ablate", here, queue))
-            return sw.evaluate(suite, configs, jobs, queue, sim, out, settings, resume)
+            if ray_opts is None:
+                return sw.evaluate(suite, configs, jobs, queue, sim, out, settings, resume)
         finally:
             queue.close()
+        return run_sharded(jobs, configs, suite.bank, sim, settings, out,
+                           VLMSpec(vlm, model, base_url, s["vlm_seed"], s["judge_model"],
+                                   s["judge_base_url"]),
+                           ray_opts, resume=resume, cache_path=cache,
+                           plan_settings=manifest).records
     finally:
         lock.release()
 
@@ -115,6 +128,12 @@ def main(args) -> int:
             method(m)
         if backends is None:
             preflight(s)
+        from acejax.run.distributed import PROCESSES, ray_options, require_ray
+        ray_opts = ray_options(s)
+        if ray_opts is not None and backends is not None:
+            raise ExperimentError("--vlm-set (Table 7) runs without --ray")
+        if ray_opts is not None and ray_opts.address != PROCESSES:
+            require_ray()
     except ValueError as e:
         raise SystemExit(f"acejax ablate: {e}")
     out = Path(s["out"] or f"runs/ablate-{s['suite']}")
