@@ -399,7 +399,9 @@ class SceneRenderer:
     def render(self, keys: Iterable[str | RenderKey],
                size: int | None = PROMPT_SIZE) -> list[RenderedView]:
         """Views of ``keys`` (in order) at prompt resolution ``size`` (None: native size).
-        Keys not in the cache are rendered together, one device call per render shape."""
+        Keys not in the cache are rendered together, one device call per output shape (as
+        :meth:`render_on_device`: a coarser source fills the corner of an output-sized
+        image, so crops of every size share one program)."""
         parsed = [parse_key(k) for k in keys]
         for k in parsed:
             if k.scene not in self._index:
@@ -419,11 +421,11 @@ class SceneRenderer:
                 todo.setdefault(s, k)
         groups: dict[tuple[int, int], list[str]] = {}
         for s, k in todo.items():
-            groups.setdefault(k.render_shape(size), []).append(s)
-        for (rh, rw), members in groups.items():
+            groups.setdefault(k.output_shape(size), []).append(s)
+        for (oh, ow), members in groups.items():
             for c in range(0, len(members), self.max_batch):
                 chunk = members[c:c + self.max_batch]
-                for s, view in zip(chunk, self._render_group([todo[s] for s in chunk], rh, rw,
+                for s, view in zip(chunk, self._render_group([todo[s] for s in chunk], oh, ow,
                                                              size)):
                     out[s] = view
         with self._lock:
@@ -527,18 +529,21 @@ class SceneRenderer:
             self.rendered += n
         return obs
 
-    def _render_group(self, keys: Sequence[RenderKey], rh: int, rw: int,
+    def _render_group(self, keys: Sequence[RenderKey], oh: int, ow: int,
                       size: int | None) -> list[RenderedView]:
+        """Views of keys of one output shape oh x ow: one device call at that shape, each
+        key's render shape in its top-left corner, scaled up where that is smaller."""
         n = len(keys)
-        obs = self._render_obs(keys, rh, rw, True)
+        shapes = [k.render_shape(size) for k in keys]
+        obs = self._render_obs(keys, oh, ow, True, source_shapes=shapes)
         T = np.asarray(obs.T_c2w)
         rgb = np.asarray(obs.rgb[:n, 0])
         depth = np.asarray(obs.depth[:n, 0])
         inst = np.asarray(obs.instance[:n, 0])
         views = []
         for i, k in enumerate(keys):
-            oh, ow = k.output_shape(size)
-            r, d, ins = rgb[i], depth[i], inst[i]
+            rh, rw = shapes[i]
+            r, d, ins = rgb[i, :rh, :rw], depth[i, :rh, :rw], inst[i, :rh, :rw]
             if (oh, ow) != (rh, rw):
                 r = cv2.resize(r, (ow, oh), interpolation=cv2.INTER_LINEAR)
                 rows = np.minimum(((np.arange(oh) + 0.5) * rh / oh).astype(np.int64), rh - 1)

@@ -101,7 +101,10 @@ def test_render_batch_crops_cache_and_upsampling():
     # at prompt size the crop is rendered at 360² from a 360 source: scaled up, no new detail
     up = r.render([crop])[0]
     assert up.instance.shape == (360, 360) and up.source_scale == pytest.approx(1 / 3)
-    np.testing.assert_array_equal(up.instance[::3, ::3], native.instance)
+    # (rendered in the corner of a 360² image, whose program differs from a 120² image's:
+    # depths agree to float rounding, and an exact coplanar tie may pick the other box)
+    np.testing.assert_allclose(up.depth[::3, ::3], native.depth, rtol=1e-6)
+    assert np.mean(up.instance[::3, ::3] != native.instance) < 1e-3
     # cached: no device call for keys seen before, in any order and with duplicates
     calls = r.device_calls
     again = r.render([crop, k, k], size=None)
@@ -127,6 +130,37 @@ def test_device_buffers_one_call_per_output_shape_equal_to_host_views():
         np.testing.assert_array_equal(np.asarray(depth[j]), views[i].depth)
         np.testing.assert_allclose(K[j], views[i].K)
         assert scales[j] == pytest.approx(views[i].source_scale)
+
+
+def test_colour_views_of_every_crop_size_share_one_call_and_equal_native_renders():
+    """render() (the real-VLM path) renders crops of four source sizes in one call at their
+    output shape, each exactly as rendered alone at its own size and scaled up: one compiled
+    program per output shape, not one per crop size."""
+    import cv2
+    r = H.renderer()
+    k = H.look_at(H.objects_of("sofa")[0].id, size=H.SOURCE)
+    keys = [k.with_crop((0.2, 0.25, 0.2 + s, 0.25 + s)) for s in (0.05, 0.11, 0.2, 0.5, 0.7)]
+    assert len({c.render_shape() for c in keys}) == 4
+    calls = r.device_calls
+    views = r.render(keys)
+    assert r.device_calls - calls == 1
+    for key, v in zip(keys, views):
+        rh, rw = key.render_shape()
+        alone = r._render_obs([key], rh, rw, True)
+        rgb, depth, inst = (np.asarray(a[0, 0]) for a in (alone.rgb, alone.depth, alone.instance))
+        if (rh, rw) != (360, 360):
+            rgb = cv2.resize(rgb, (360, 360), interpolation=cv2.INTER_LINEAR)
+            idx = np.minimum(((np.arange(360) + 0.5) * rh / 360).astype(np.int64), rh - 1)
+            depth, inst = depth[idx][:, idx], inst[idx][:, idx]
+        # the same rays in another program: depths agree to float rounding, a coplanar tie
+        # (two boxes' faces at one depth) may go to the other box (box.py), and the colours
+        # differ at most by a level of rounding elsewhere
+        np.testing.assert_allclose(v.depth, depth, rtol=1e-6)
+        tie = v.instance != inst
+        assert tie.mean() < 1e-3
+        diff = np.abs(v.rgb.astype(int) - rgb.astype(int))[~tie]
+        assert diff.max() <= 1 and (diff > 0).mean() < 1e-2
+        np.testing.assert_array_equal(v.T_c2w, np.asarray(alone.T_c2w[0, 0]))
 
 
 def test_many_keys_one_call_and_openai_callable():
