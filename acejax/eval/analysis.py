@@ -9,6 +9,11 @@ subtasks). Statistics are episode-level: bootstrap intervals resample whole epis
 - Evidence funnels (§VI-A.2, Fig. 6b): EVP recall attempts → positive proposals → navigation
   cues → close-range verified → terminal → successful (goal tasks); screens → proposed regions
   → Crop⁺ checks → passed → commits (EQA).
+- EVP recovery (§VI-A.2, Fig. 6a): the goal subtasks in which the configuration without
+  EVPLV ("no-dp") came within ``near_m`` (1.0 m, the success distance) of a goal view point
+  yet confirmed no object, i.e. passed near the target without object evidence; its SR and SPL
+  there, and full ACE's on the same subtasks with how many of them ended on a terminal EVP
+  (needs the per-subtask ``closest_m`` that records carry since it was added).
 - Weak-RTC commitment rate (§VI-B, Fig. 8a-b): among frontier decisions whose chosen frontier
   has r < ``r_max`` (0.5), the share after which the (sub)task commits within K decision steps.
 - Exhausted-region reselection rate (Fig. 8c-d): a frontier visit is low-yield when the
@@ -266,6 +271,43 @@ def evp_funnel(records: list[dict]) -> dict:
                   "Crop+ checks": vlm("crop_verify"), "passed": None, "commits": None}
             out["answer"] = {"source": "request counts", "stages": st, "questions": len(eqa)}
     return out
+
+
+# ---------------------------------------------------------------------------- EVP recovery
+
+NEAR_M = 1.0  # "passes near the target": within the paper's success distance of a view point
+
+
+def _goal_subtasks(records: list[dict]) -> dict:
+    """{(episode, k): subtask record} of the goal tasks of ``records``."""
+    return {(r["episode_id"], k): s for r in records if r["task"] != "eqa"
+            for k, s in enumerate(r.get("subtasks") or [])}
+
+
+def evp_recovery(without: list[dict], ace: list[dict], near_m: float = NEAR_M) -> dict:
+    """§VI-A.2: subtasks where ``without`` (the w/o EVPLV records) came within ``near_m`` of a
+    goal view point and confirmed no object; SR/SPL of both configurations on them (percent)
+    and ACE's terminal EVPs there. ``{"recorded": False}`` for records without ``closest_m``."""
+    a, b = _goal_subtasks(without), _goal_subtasks(ace)
+    if not a or not all("closest_m" in s and "funnel" in s for s in list(a.values()) +
+                        list(b.values())):
+        return {"recorded": False}
+    sel = [k for k, s in a.items() if k in b and s["closest_m"] <= near_m
+           and not s["funnel"].get("object_confirmed", 0)]
+
+    def rates(subs: list[dict]) -> dict:
+        n = len(subs)
+        return {"successes": int(sum(bool(s["success"]) for s in subs)),
+                "sr": round(100 * float(np.mean([bool(s["success"]) for s in subs])), 1) if n
+                else None,
+                "spl": round(100 * float(np.mean([s["spl"] for s in subs])), 1) if n else None}
+
+    terminal = [b[k] for k in sel if b[k]["funnel"].get("terminal", 0)]
+    return {"recorded": True, "near_m": near_m, "subtasks": len(sel),
+            "compared": len([k for k in a if k in b]),
+            "without": rates([a[k] for k in sel]),
+            "ace": {**rates([b[k] for k in sel]), "terminal_evp": len(terminal),
+                    "terminal_evp_successes": int(sum(bool(s["success"]) for s in terminal))}}
 
 
 # ---------------------------------------------------------------------------- weak RTC

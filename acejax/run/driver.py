@@ -104,6 +104,7 @@ class _Slot:
     remaining: float = math.inf  # geodesic metres left to the last navigation target
     start_xy: list = field(default_factory=list)  # where the current (sub)task started
     trajectory: list = field(default_factory=list)
+    sub_from: int = 0  # index in trajectory of the current (sub)task's first position
     decisions: list = field(default_factory=list)
     account: JobAccount | None = None
     shortest_m: float | None = None
@@ -115,6 +116,7 @@ class _Slot:
                 "decision_m": self.decision_m,
                 "remaining": None if not math.isfinite(self.remaining) else self.remaining,
                 "start_xy": self.start_xy, "trajectory": self.trajectory,
+                "sub_from": self.sub_from,
                 "decisions": self.decisions, "account": self.account.to_json(),
                 "shortest_m": self.shortest_m}
 
@@ -567,6 +569,7 @@ class Evaluator:
                 xy = pose[b, :2]
                 slot.t, slot.path_m, slot.remaining, slot.decision_m = 0, 0.0, math.inf, 0.0
                 slot.start_xy = [float(xy[0]), float(xy[1])]
+                slot.sub_from = len(slot.trajectory) - 1  # its last position: this start
                 subtask_reset[b] = True
                 next_subtask.append(b)
             else:
@@ -606,9 +609,13 @@ class Evaluator:
         g = slot.job.goals[slot.agent.subtask]
         shortest = slot.shortest_m
         eff = float(path_efficiency(slot.path_m, shortest)) if shortest is not None else 0.0
+        # the nearest the agent came to a goal view point during the subtask (§VI-A.2's
+        # "passes near the target"; every position it stood on, its stop included)
+        closest = min([d] + [self._field_at(slot, p) for p in slot.trajectory[slot.sub_from:]])
         return {"category": g.category, "goal_type": g.goal_type, "success": ok[""],
                 "spl": _r(ok[""] * eff), "success_official": ok["_official"],
                 "spl_official": _r(ok["_official"] * eff), "distance_m": _r(d, 3),
+                "closest_m": _r(closest, 3),
                 "path_m": _r(slot.path_m, 3), "shortest_m": _r(shortest, 3), "steps": slot.t,
                 "stop": stop, "funnel": slot.account.take_funnel()}
 
@@ -667,7 +674,8 @@ class Evaluator:
                          decision_m=d["decision_m"],
                          remaining=math.inf if d["remaining"] is None else d["remaining"],
                          start_xy=d["start_xy"], trajectory=d["trajectory"],
-                         decisions=d["decisions"], account=JobAccount.from_json(d["account"]))
+                         sub_from=d.get("sub_from", 0), decisions=d["decisions"],
+                         account=JobAccount.from_json(d["account"]))
             self.slots[b] = slot
             shortest[b] = d["shortest_m"]
         self._start_subtasks(list(shortest))

@@ -231,6 +231,27 @@ def test_evp_funnel_counts_terminal_successes():
     assert f["stages"]["positive proposals"] is None
 
 
+def test_evp_recovery_selects_near_passes_without_object_evidence():
+    def sub(closest, success, spl=0.0, confirmed=0, terminal=0):
+        return {"closest_m": closest, "success": success, "spl": spl,
+                "funnel": {"object_confirmed": confirmed, "terminal": terminal}}
+
+    def goat(config, subs):
+        return {"episode_id": "g", "config": config, "task": "goat", "subtasks": subs}
+    without = goat("no-dp", [sub(0.4, True, 0.5), sub(0.9, False), sub(1.6, False),
+                             sub(0.2, True, 1.0, confirmed=1), sub(1.0, False)])
+    ace = goat("ace", [sub(0.3, True, 0.8, terminal=1), sub(0.5, True, 0.4, terminal=1),
+                       sub(2.0, False, terminal=1), sub(0.2, True, 1.0), sub(1.1, False)])
+    r = an.evp_recovery([without], [ace])
+    # near (≤ 1.0 m) without a confirmed object: subtasks 0, 1 and 4 (3 is confirmed, 2 far)
+    assert r["recorded"] and r["subtasks"] == 3 and r["compared"] == 5
+    assert r["without"] == {"successes": 1, "sr": 33.3, "spl": 16.7}
+    assert r["ace"] == {"successes": 2, "sr": 66.7, "spl": 40.0, "terminal_evp": 2,
+                        "terminal_evp_successes": 2}
+    old = goat("no-dp", [{"success": True, "spl": 1.0, "funnel": {}}])  # before closest_m
+    assert an.evp_recovery([old], [ace]) == {"recorded": False}
+
+
 def test_analyze_group_summarises_every_analysis():
     g = an.analyze_group([_reselect_unit(), _square_walk("s")], an.AnalysisParams(),
                          {"eqa": 6})
