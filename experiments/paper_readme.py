@@ -62,8 +62,11 @@ def publish(run: Path, dest_root: Path = PAPER) -> Path:
 
 
 def _command(folder: Path) -> str:
-    """The invocation that made the table (the first, not a later ``--resume``), from its
-    first seed's run.json."""
+    """The invocation that built the tables (tables.json; without ``--resume``), else the first
+    invocation of its first seed's run (run.json)."""
+    argv = json.loads((folder / "tables.json").read_text()).get("argv")
+    if argv:
+        return "acejax " + " ".join(argv)
     for sd in _seed_dirs(folder):
         if (sd / "run.json").is_file():
             prov = json.loads((sd / "run.json").read_text()).get("provenance", {})

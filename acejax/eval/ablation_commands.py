@@ -205,9 +205,11 @@ def main(args) -> int:
             wall += float(json.loads((out / "tables.json").read_text()).get("wall_s", 0.0))
         except (ValueError, OSError):
             pass
+    # the invocation that built these tables (a --resume flag aside, what remakes them)
+    argv = [a for a in sys.argv[1:] if a != "--resume"]
     write_json(out / "tables.json", {"tables": built, "seeds": seeds or [s["vlm_seed"]],
                                      "suite": s["suite"], "wall_s": round(wall, 1),
-                                     "device": device_label()})
+                                     "device": device_label(), "argv": argv})
     sys.stdout.write(f"{len(records)} episodes in {time.time() - t0:.0f} s; results in {out}\n")
     return report_validity("acejax ablate", out, summary_rows, rate)
 
