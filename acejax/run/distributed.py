@@ -10,11 +10,12 @@ run re-submits only the shards whose records are incomplete. Each task runs in a
 process (``max_calls=1``): JAX binds to the devices Ray assigned (``CUDA_VISIBLE_DEVICES``) when
 it is first imported, so a process must not serve two shards.
 
-``--ray processes`` runs the same shards as a pool of fresh processes of this machine
-(``concurrent.futures``, spawned, one shard a process), all at once: for a host whose cores
-outnumber what one process's Python keeps busy, e.g. one GPU with sixteen cores, where a run is
-bound by its host half. With a GPU each process gets ``1/shards`` of its memory (less 10%);
-a shard whose process died is run again ``retries`` times, resuming its folder.
+``--ray processes`` runs the same shards as fresh processes of this machine (spawned, one
+shard a process, its outcome left in ``OUT/shards/<k>/result.pkl``), all at once: for a host
+whose cores outnumber what one process's Python keeps busy, e.g. one GPU with sixteen cores,
+where a run is bound by its host half. With a GPU each process gets ``1/shards`` of its
+memory (less 10%); a shard whose process died is run again ``retries`` times, resuming its
+folder.
 
 When every shard has finished, :func:`run_sharded` merges the records into ``OUT/episodes.jsonl``
 (every job exactly once, in the run's job order; duplicates or missing jobs are refused) and the
@@ -421,8 +422,7 @@ def run_sharded(jobs: list[Job], configs, bank, sim, settings, out, vlm: VLMSpec
 
 def _submit_and_wait(ray, work, parts, local, pending, gpus, options, dest, info, log):
     """Submit the pending shards, store each result as it comes; raise if any failed."""
-    from acejax.perception.cache import ResponseCache, UnionStats
-    from acejax.run.records import read_records
+    from acejax.perception.cache import UnionStats
     remote = ray.remote(max_calls=1)(run_shard)
     work_ref = ray.put(work)
     refs = {}

@@ -266,16 +266,19 @@ def test_main_tables_beside_the_papers_values_and_deltas():
     levels = {(c["method"], c["metric"]): c for c in ab.paper_levels(t1)}
     # the paper's Table 1: blind GPT-4o 35.9 (no SPL), ACE 60.4 / 50.2
     assert set(levels) == {("blind", "llm_match"), ("ace", "llm_match"), ("ace", "llm_match_spl")}
-    assert levels[("ace", "llm_match")]["paper"] == 60.4 and levels[("ace", "llm_match")]["ours"] == 100.0
+    ace = levels[("ace", "llm_match")]
+    assert ace["paper"] == 60.4 and ace["ours"] == 100.0
     assert ab.paper_comparison(t1) == []  # no Baseline row on the 184-subset
     assert "| Blind (task text only) | LLM-Match | 35.9 | 0.0 [0.0, 0.0] | 2 |" in \
         ab.levels_markdown(t1, ab.paper_levels(t1))
-    recs = [goat("baseline-1", "e", [1, 0]), goat("baseline-2", "e", [1, 1]), goat("ace", "e", [1, 1])]
+    recs = [goat("baseline-1", "e", [1, 0]), goat("baseline-2", "e", [1, 1]),
+            goat("ace", "e", [1, 1])]
     t3 = ab.build_table([dict(r, subtasks=[dict(s, goal_type="object") for s in r["subtasks"]])
                          for r in recs], 3, "goat")
     cmp = {(c["method"], c["metric"]): c for c in ab.paper_comparison(t3)}
     # Baseline-1 and -2 from the paper's Table 5 (same subset); ACE's Δ 76.3 - 69.3
-    assert cmp[("baseline-2", "sr")]["paper_delta"] == 0.5 and cmp[("baseline-2", "sr")]["delta"] == 50.0
+    b2 = cmp[("baseline-2", "sr")]
+    assert b2["paper_delta"] == 0.5 and b2["delta"] == 50.0
     assert cmp[("ace", "sr")]["paper_delta"] == 7.0 and cmp[("ace", "sr")]["delta"] == 0.0
     assert cmp[("ace", "spl")]["paper_delta"] == 7.3
     assert len(ab.paper_levels(t3)) == 6
