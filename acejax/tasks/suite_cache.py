@@ -115,15 +115,16 @@ def load_suite(name: str, sim: SimConfig = SimConfig()):
 def _store(folder: Path, path: Path, suite) -> None:
     """Write ``suite`` to ``path`` atomically and prune the folder to its newest KEEP entries;
     a cache that cannot be written is skipped (the run goes on)."""
+    import numpy as np
+    tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
     try:
         folder.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
-        import numpy as np
         with gzip.open(tmp, "wb", compresslevel=1) as f:  # ~9x smaller, 0.1 s a 25 MB suite
             pickle.dump(_moved(suite, np.asarray), f, protocol=pickle.HIGHEST_PROTOCOL)
         os.replace(tmp, path)
-    except OSError as e:
+    except Exception as e:  # a full disk, an unpicklable scene: the run goes on uncached
         log.warning("suite cache: cannot write %s (%s); not cached", path, e)
+        tmp.unlink(missing_ok=True)
         return
     try:
         entries = sorted(folder.glob("*.pkl.gz"), key=lambda p: p.stat().st_mtime, reverse=True)
