@@ -1,10 +1,11 @@
 """results/paper/: the paper's tables at paper scale, published from finished run folders.
 
-    python experiments/paper_readme.py --publish runs/paper/table4-aeqa41 [--publish DIR ...]
+    python experiments/paper_readme.py --publish runs/paper/table4-aeqa41 [--publish DIR[=NAME] ...]
     python experiments/paper_readme.py          # rewrite README.md from what results/paper holds
 
 ``--publish DIR`` copies the small outputs of a finished ``acejax ablate`` folder (with or
-without ``--vlm-seeds``) into ``results/paper/<name of DIR>/``: tables (``*.md``, ``*.csv``,
+without ``--vlm-seeds``) into ``results/paper/<name of DIR>/`` (``DIR=NAME``: into
+``results/paper/NAME/``, replacing what that folder held): tables (``*.md``, ``*.csv``,
 ``*.png``), ``tables.json``, the summary, each seed's ``run.json`` and a gzip of its
 ``episodes.jsonl`` when all of them together stay under 5 MB (``gunzip -k`` them to re-run
 ``acejax analyze``). Then ``results/paper/README.md`` is rewritten: per table the command
@@ -36,11 +37,13 @@ def _seed_dirs(run: Path) -> list[Path]:
     return dirs or [run]
 
 
-def publish(run: Path, dest_root: Path = PAPER) -> Path:
+def publish(run: Path, dest_root: Path = PAPER, name: str | None = None) -> Path:
     """Copy the small outputs of ``run`` into ``dest_root/<run name>/``; returns that folder."""
     if not (run / "tables.json").is_file():
         raise SystemExit(f"paper_readme: {run} has no tables.json (not a finished acejax ablate)")
-    dest = dest_root / run.name
+    dest = dest_root / (name or run.name)
+    if name and dest.exists():
+        shutil.rmtree(dest)  # an earlier version of this table: superseded, not mixed in
     dest.mkdir(parents=True, exist_ok=True)
     for pattern in KEEP:
         for f in run.glob(pattern):
@@ -130,13 +133,15 @@ def readme(root: Path = PAPER) -> str:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--publish", action="append", default=[], type=Path,
-                    help="a finished acejax ablate folder to copy into results/paper/")
+    ap.add_argument("--publish", action="append", default=[],
+                    help="DIR[=NAME]: a finished acejax ablate folder to copy into "
+                         "results/paper/ (as NAME, replacing it)")
     ap.add_argument("--root", type=Path, default=PAPER, help="results/paper by default")
     args = ap.parse_args()
     args.root.mkdir(parents=True, exist_ok=True)
-    for run in args.publish:
-        print(f"published {run} -> {publish(run, args.root)}")
+    for spec in args.publish:
+        run, _, name = spec.partition("=")
+        print(f"published {run} -> {publish(Path(run), args.root, name or None)}")
     path = args.root / "README.md"
     notes = ""
     if path.is_file() and MARKER in path.read_text():

@@ -65,6 +65,12 @@ def test_publish_and_readme(tmp_path):
     assert "2 Δs: the signs agree in 2, disagree in 0 (0 of them" in text
     assert "our CI excludes 0 in 2" in text
     assert "| 4 (eqa) | w/o HLP | llm_match | -2.3 | -87.5 [" in text
+    # published under another name: replaces what that folder held
+    (root / "renamed").mkdir()
+    (root / "renamed" / "stale.md").write_text("old")
+    assert mod.publish(run, root, "renamed") == root / "renamed"
+    assert not (root / "renamed" / "stale.md").exists()
+    assert (root / "renamed" / "table4_eqa.md").is_file()
     # tables rebuilt by a later invocation (tables.json names it): that command is listed
     doc = json.loads((dest / "tables.json").read_text())
     doc["argv"] = ["ablate", "--suite", "aeqa-41", "--table", "1", "--vlm-seeds", "0,1"]
