@@ -26,11 +26,29 @@ def outcome(task: str, d: float, stop: str, path_m=4.0, shortest_m=2.0) -> dict:
                           goals=[SimpleNamespace(category="chair", goal_type="object")])
     agent = SimpleNamespace(subtask=0, phase=DONE if stop == "commit" else "explore")
     slot = SimpleNamespace(job=job, agent=agent, t=BUDGET if stop == "budget" else 2,
-                           path_m=path_m, shortest_m=shortest_m,
-                           account=SimpleNamespace(take_funnel=lambda: {}))
+                           path_m=path_m, shortest_m=shortest_m, trajectory=[[0.0, 0.0]],
+                           sub_from=0, account=SimpleNamespace(take_funnel=lambda: {}))
     out = Evaluator._subtask_outcome(ev, slot, 0)
     assert out["stop"] == stop
     return out
+
+
+def test_closest_distance_is_over_this_subtasks_positions():
+    """closest_m (§VI-A.2's "passed near the target"): the least goal distance over the
+    positions since the subtask began and the stop, not over an earlier subtask's."""
+    ev = SimpleNamespace(state=SimpleNamespace(pose=np.array([[6.0, 8.0, 0.0]], np.float32)),
+                         sim=SimConfig(), settings=RunSettings(budget_goal=BUDGET),
+                         _field_at=lambda slot, xy: float(np.hypot(*np.asarray(xy)[:2])))
+    ev._budget = lambda slot: Evaluator._budget(ev, slot)
+    ev._stop_reason = lambda slot: Evaluator._stop_reason(ev, slot)
+    job = SimpleNamespace(task="goat", answer_oriented=False,
+                          goals=[SimpleNamespace(category="chair", goal_type="object")])
+    slot = SimpleNamespace(job=job, agent=SimpleNamespace(subtask=0, phase=DONE), t=2,
+                           path_m=4.0, shortest_m=2.0,
+                           trajectory=[[0.3, 0.4], [3.0, 4.0], [6.0, 8.0]], sub_from=1,
+                           account=SimpleNamespace(take_funnel=lambda: {}))
+    out = Evaluator._subtask_outcome(ev, slot, 0)
+    assert out["distance_m"] == 10.0 and out["closest_m"] == 5.0  # 0.5 m was the last subtask
 
 
 @pytest.mark.parametrize("task", ["ovon", "goat"])
