@@ -78,7 +78,8 @@ def _moved(suite, put):
     for f in _DEVICE_FIELDS:
         v = getattr(bank, f)
         if v is not None:
-            moved.setdefault(id(v), jax.tree.map(put, v))  # boxes is geometry: moved once
+            if id(v) not in moved:  # boxes is geometry: moved once, still one object
+                moved[id(v)] = jax.tree.map(put, v)
             setattr(bank, f, moved[id(v)])
     out = copy.copy(suite)
     out.bank = bank

@@ -13,41 +13,38 @@ from acejax.run.driver import Evaluator, RunSettings
 BUDGET = 5
 
 
-def outcome(task: str, d: float, stop: str, path_m=4.0, shortest_m=2.0) -> dict:
-    """Evaluator._subtask_outcome on a stand-in evaluator whose goal field reads ``d`` metres
-    at the agent; ``stop``: "commit" (the agent's goal commit), "no_frontier" (it stops with
-    nothing left to explore) or "budget" (the step budget ran out)."""
-    ev = SimpleNamespace(state=SimpleNamespace(pose=np.zeros((1, 3), np.float32)),
+def _outcome(task, field, stop, pose=(0.0, 0.0), trajectory=((0.0, 0.0),), sub_from=0,
+             path_m=4.0, shortest_m=2.0) -> dict:
+    """Evaluator._subtask_outcome on a stand-in evaluator whose goal field reads
+    ``field(xy)`` metres; ``stop``: "commit" (the agent's goal commit), "no_frontier" (it
+    stops with nothing left to explore) or "budget" (the step budget ran out)."""
+    ev = SimpleNamespace(state=SimpleNamespace(pose=np.array([[*pose, 0.0]], np.float32)),
                          sim=SimConfig(), settings=RunSettings(budget_goal=BUDGET),
-                         _field_at=lambda slot, xy: d)
+                         _field_at=lambda slot, xy: field(np.asarray(xy)[:2]))
     ev._budget = lambda slot: Evaluator._budget(ev, slot)
     ev._stop_reason = lambda slot: Evaluator._stop_reason(ev, slot)
     job = SimpleNamespace(task=task, answer_oriented=False,
                           goals=[SimpleNamespace(category="chair", goal_type="object")])
     agent = SimpleNamespace(subtask=0, phase=DONE if stop == "commit" else "explore")
     slot = SimpleNamespace(job=job, agent=agent, t=BUDGET if stop == "budget" else 2,
-                           path_m=path_m, shortest_m=shortest_m, trajectory=[[0.0, 0.0]],
-                           sub_from=0, account=SimpleNamespace(take_funnel=lambda: {}))
+                           path_m=path_m, shortest_m=shortest_m,
+                           trajectory=[list(p) for p in trajectory], sub_from=sub_from,
+                           account=SimpleNamespace(take_funnel=lambda: {}))
     out = Evaluator._subtask_outcome(ev, slot, 0)
     assert out["stop"] == stop
     return out
 
 
+def outcome(task: str, d: float, stop: str, path_m=4.0, shortest_m=2.0) -> dict:
+    """The outcome where the goal field reads ``d`` metres everywhere."""
+    return _outcome(task, lambda xy: d, stop, path_m=path_m, shortest_m=shortest_m)
+
+
 def test_closest_distance_is_over_this_subtasks_positions():
     """closest_m (§VI-A.2's "passed near the target"): the least goal distance over the
     positions since the subtask began and the stop, not over an earlier subtask's."""
-    ev = SimpleNamespace(state=SimpleNamespace(pose=np.array([[6.0, 8.0, 0.0]], np.float32)),
-                         sim=SimConfig(), settings=RunSettings(budget_goal=BUDGET),
-                         _field_at=lambda slot, xy: float(np.hypot(*np.asarray(xy)[:2])))
-    ev._budget = lambda slot: Evaluator._budget(ev, slot)
-    ev._stop_reason = lambda slot: Evaluator._stop_reason(ev, slot)
-    job = SimpleNamespace(task="goat", answer_oriented=False,
-                          goals=[SimpleNamespace(category="chair", goal_type="object")])
-    slot = SimpleNamespace(job=job, agent=SimpleNamespace(subtask=0, phase=DONE), t=2,
-                           path_m=4.0, shortest_m=2.0,
-                           trajectory=[[0.3, 0.4], [3.0, 4.0], [6.0, 8.0]], sub_from=1,
-                           account=SimpleNamespace(take_funnel=lambda: {}))
-    out = Evaluator._subtask_outcome(ev, slot, 0)
+    out = _outcome("goat", lambda xy: float(np.hypot(*xy)), "commit", pose=(6.0, 8.0),
+                   trajectory=((0.3, 0.4), (3.0, 4.0), (6.0, 8.0)), sub_from=1)
     assert out["distance_m"] == 10.0 and out["closest_m"] == 5.0  # 0.5 m was the last subtask
 
 
