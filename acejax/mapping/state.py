@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import partial
 
 import jax
 import jax.numpy as jnp
@@ -195,10 +196,17 @@ def init_map(bounds, config: MapConfig = MapConfig(), coverage_range_m: float | 
     centre = (lo[..., :2] + hi[..., :2]) / 2.0
     origin = np.concatenate([centre - side / 2.0,
                              np.full(centre.shape[:-1] + (1,), floor_z + spec.z_min_m)], -1)
+    return _empty_map(origin.astype(np.float32), spec)
+
+
+@partial(jax.jit, static_argnames="spec")
+def _empty_map(origin: jax.Array, spec: MapSpec) -> MapState:
+    """Empty maps with grid origins ``origin`` f32 [..., 3]: one program, where the grids'
+    zeros would compile one eager program each."""
     batch = origin.shape[:-1]
     nx, ny, nz = spec.shape
     return MapState(
-        origin=jnp.asarray(origin, jnp.float32),
+        origin=origin,
         tsdf=jnp.zeros(batch + (nx, ny, nz), jnp.int8),
         weight=jnp.zeros(batch + (nx, ny, nz), jnp.uint8),
         explored=jnp.zeros(batch + (nx, ny), bool),

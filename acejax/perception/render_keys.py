@@ -45,7 +45,6 @@ from typing import Iterable, Mapping, Sequence
 
 import cv2
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 from acejax.config import CameraConfig
@@ -302,6 +301,13 @@ def _scale_up(inst: jax.Array, depth: jax.Array, r: jax.Array, q: jax.Array):
     return pick(inst, r, q), pick(depth, r, q)
 
 
+@jax.jit
+def _first_view(inst: jax.Array, depth: jax.Array):
+    """[nb, H, W] of the one view of instance and depth [nb, 1, H, W]: one program, where two
+    eager slices would compile two per shape."""
+    return inst[:, 0], depth[:, 0]
+
+
 def _bucket(n: int) -> int:
     """Batch sizes are padded to powers of two so few programs get compiled."""
     return 1 << max(0, (n - 1).bit_length())
@@ -478,7 +484,7 @@ class SceneRenderer:
                 bh = max(oh, max(h for h, _ in shapes))
                 bw = max(ow, max(w for _, w in shapes))
                 obs = self._render_obs(group, bh, bw, False, source_shapes=shapes)
-                inst, depth = obs.instance[:, 0], obs.depth[:, 0]
+                inst, depth = _first_view(obs.instance, obs.depth)
                 if (bh, bw) != (oh, ow) or any(sh != (oh, ow) for sh in shapes):
                     nb = inst.shape[0]
                     r = np.zeros((nb, oh), np.int32)
@@ -489,7 +495,7 @@ class SceneRenderer:
                         q[j] = np.minimum(((np.arange(ow) + 0.5) * rw / ow).astype(np.int64),
                                           rw - 1)
                     r[len(rows):], q[len(rows):] = r[0], q[0]
-                    inst, depth = _scale_up(inst, depth, jnp.asarray(r), jnp.asarray(q))
+                    inst, depth = _scale_up(inst, depth, r, q)
                 K = np.stack([k.K(oh, ow) for k in group]).astype(np.float32)
                 K = np.concatenate([K, np.repeat(K[:1], inst.shape[0] - len(rows), 0)])
                 yield rows, inst, depth, K, [rw / ow for _, rw in shapes]
@@ -518,12 +524,11 @@ class SceneRenderer:
         T[n:] = T[0]
         K[n:] = K[0]
         if isinstance(self.scene, BoxScene):
-            obs = render_boxes(self.scene, jnp.asarray(idx), jnp.asarray(T), jnp.asarray(K),
-                               width=rw, height=rh, rgb=rgb)
+            obs = render_boxes(self.scene, *jax.device_put((idx, T, K)), width=rw, height=rh,
+                               rgb=rgb)
         else:
             from acejax.render.mesh import render_mesh
-            obs = render_mesh(self.scene, jnp.asarray(idx), jnp.asarray(T), jnp.asarray(K),
-                              width=rw, height=rh)
+            obs = render_mesh(self.scene, *jax.device_put((idx, T, K)), width=rw, height=rh)
         with self._lock:
             self.device_calls += 1
             self.rendered += n

@@ -16,7 +16,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass, fields
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 from acejax.config import PLACE_TYPES, ACEConfig, ConfigError, MapConfig
@@ -78,7 +77,7 @@ class ACEParams:
         rows = [_row(c, map_config or MapConfig(), i) for i, c in enumerate(configs)]
         out = {}
         for f in fields(ACEParams):
-            out[f.name] = jnp.asarray(np.stack([r[f.name] for r in rows]))
+            out[f.name] = jax.device_put(np.stack([r[f.name] for r in rows]))
         return ACEParams(**out)
 
     @staticmethod

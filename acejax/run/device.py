@@ -25,6 +25,7 @@ from acejax.memory.objects import update as update_objects
 from acejax.memory.snapshots import SnapshotMemory
 from acejax.memory.snapshots import update as update_snapshots
 from acejax.perception.detector import DetectorScene, detect_views, view_ids
+from acejax.policy.decision import new_state
 from acejax.mapping.state import MapState
 from acejax.mapping.step import map_step
 from acejax.render.box import render_boxes
@@ -119,6 +120,23 @@ def _target_fields(reachable, scene_idx, origin_xy, pose, target_xy, radius_m, c
     batched = jax.vmap(one, in_axes=(None, 0, 0, 0, 0, 0))
     return per_slot(batched, mesh, shared=(0,))(reachable, scene_idx, origin_xy, pose,
                                                  target_xy, radius_m)
+
+
+@partial(jax.jit, static_argnames="batch")
+def empty_memories(batch: int):
+    """R_t, H_t (:func:`acejax.policy.decision.new_state`) and the object and snapshot
+    memories of ``batch`` empty slots: one program, where their zeros would compile and
+    dispatch some twenty eager ones at every refill."""
+    status, history = new_state(batch)
+    return status, history, ObjectMemory.empty(batch=batch), SnapshotMemory.empty(batch=batch)
+
+
+@jax.jit
+def slot_rows(rows: jax.Array, scene_idx: jax.Array, origin: jax.Array, pose: jax.Array):
+    """Rows ``rows`` i32 [n] of the slots' scene i32 [B], map origin xy (of f32 [B, 3]) and
+    pose f32 [B, 3], as :func:`target_fields` takes them: one program per n, where eager
+    indexing compiles a handful."""
+    return scene_idx[rows], origin[rows, :2], pose[rows]
 
 
 @jax.jit

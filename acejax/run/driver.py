@@ -46,8 +46,8 @@ from acejax.perception.detector import LABELS, detector_scene
 from acejax.perception.errors import RequestError
 from acejax.perception.queue import VLMQueue
 from acejax.perception.render_keys import RenderKey
-from acejax.policy.decision import (FrontierInputs, decide_batch, new_state,
-                                    place_type_requests_batch, record_outcome_batch, reset_slots)
+from acejax.policy.decision import (FrontierInputs, decide_batch, place_type_requests_batch,
+                                    record_outcome_batch, reset_slots)
 from acejax.policy.params import ACEParams
 from acejax.run import device
 from acejax.run.accounting import JobAccount, PaidLog
@@ -184,12 +184,12 @@ class Evaluator:
         B = self.B
         lo = self.bank.bounds_lo[np.asarray(scene_idx)]
         hi = self.bank.bounds_hi[np.asarray(scene_idx)]
-        status, history = new_state(B)
+        status, history, objects, snapshots = device.empty_memories(B)
         return SlotsState(
-            pose=jnp.zeros((B, 3), jnp.float32), scene=jnp.asarray(scene_idx, jnp.int32),
+            pose=jax.device_put(np.zeros((B, 3), np.float32)),
+            scene=jax.device_put(np.asarray(scene_idx, np.int32)),
             maps=init_map((lo, hi), self.sim.map), status=status, history=history,
-            objects=ObjectMemory.empty(batch=B),
-            snapshots=SnapshotMemory.empty(batch=B),
+            objects=objects, snapshots=snapshots,
             params=ACEParams.from_configs([self.configs[c] for c in config_idx], self.sim.map))
 
     def _scene_of(self, job: Job) -> int:
@@ -510,14 +510,14 @@ class Evaluator:
         rows = np.flatnonzero(moving & ~np.all(key == self._nav_key, 1))
         if len(rows):
             n = 1 << int(math.ceil(math.log2(len(rows))))
-            idx = jnp.asarray(np.concatenate([rows, np.full(n - len(rows), rows[0])]), jnp.int32)
-            new = device.target_fields(self.bank.reachable, st.scene[idx], st.maps.origin[idx, :2],
-                                       st.pose[idx], jnp.asarray(goal)[idx],
-                                       jnp.asarray(radius)[idx], cell_m=cell_m)
+            idx = np.concatenate([rows, np.full(n - len(rows), rows[0])]).astype(np.int32)
+            new = device.target_fields(self.bank.reachable,
+                                       *device.slot_rows(idx, st.scene, st.maps.origin, st.pose),
+                                       goal[idx], radius[idx], cell_m=cell_m)
             self._nav_fields = device.put_rows(self._nav_fields, idx, new)
             self._nav_key[rows] = key[rows]
-        return device.walk_fields(self._nav_fields, st.maps.origin[:, :2], st.pose,
-                                  jnp.asarray(moving), cell_m=cell_m,
+        return device.walk_fields(self._nav_fields, st.maps.origin[:, :2], st.pose, moving,
+                                  cell_m=cell_m,
                                   step_length_m=self.sim.step_length_m)
 
     @staticmethod

@@ -104,8 +104,8 @@ def load_suite(name: str, sim: SimConfig = SimConfig()):
             with gzip.open(path, "rb") as f:
                 stored = pickle.load(f)
             os.utime(path)  # recently used: kept by the pruning below
-            import jax.numpy as jnp
-            return _moved(stored, jnp.asarray)
+            import jax
+            return _moved(stored, jax.device_put)
         except Exception as e:  # a torn or foreign file: rebuild it
             log.warning("suite cache: %s unreadable (%s); building the suite again", path, e)
     suite = build_suite(name, sim)

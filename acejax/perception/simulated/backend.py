@@ -88,7 +88,6 @@ from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 from acejax.perception.backend import Backend, Completion, Repair, VLMRequest
@@ -332,7 +331,7 @@ class SimulatedVLM(Backend):
             for j, i in enumerate(rows):
                 far[j] = FAR_DEPTH_M / perceived_depth_scale(self.preset, self.seed,
                                                              source_key(keys[i]))
-            stats = image_statistics(inst, depth, jnp.asarray(K), jnp.asarray(far),
+            stats = image_statistics(inst, depth, K, far,
                                      n_ids=self._n_ids)
             if pending:  # this chunk is dispatched: bring the last one's tables over meanwhile
                 collect(*pending.pop())
