@@ -331,8 +331,7 @@ class SimulatedVLM(Backend):
             for j, i in enumerate(rows):
                 far[j] = FAR_DEPTH_M / perceived_depth_scale(self.preset, self.seed,
                                                              source_key(keys[i]))
-            stats = image_statistics(inst, depth, K, far,
-                                     n_ids=self._n_ids)
+            stats = image_statistics(inst, depth, K, far, n_ids=self._n_ids)
             if pending:  # this chunk is dispatched: bring the last one's tables over meanwhile
                 collect(*pending.pop())
             pending.append((rows, stats, K, scales, tuple(inst.shape[1:])))
