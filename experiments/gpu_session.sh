@@ -11,8 +11,10 @@
 # (gzipped, ~7 MB for both suites) let it start at once. Their key holds a digest of the
 # package's sources, so an entry made before a code change is simply not found (then the
 # host builds the suite itself). Results land in $OUT: bench_run.json (merge it into
-# results/bench_run.json) and t3/ (tables, summary, episodes; checkpoints are dropped when
-# the run finished, kept for a resume when it did not).
+# results/bench_run.json) and t3/ (tables, summary, episodes; no checkpoints or caches). The
+# run itself stays in RUN_DIR on the machine, so a call right after this one, while the
+# machine is warm (BENCH_TIMEOUT=0), resumes it. SUITE (default goat-278) is for trying the
+# script on a small suite.
 set -u
 SUITES=("goat-278" "procedural:eqa=256,houses=64,seed=7")
 case "${1:-}" in
@@ -32,17 +34,31 @@ run)
     nvidia-smi -L; nproc
     python -c "import numpy, scipy, jax; print(numpy.__version__, scipy.__version__, jax.__version__, jax.devices())"
     t0=$(date +%s)
-    timeout "${BENCH_TIMEOUT:-150}" python -m acejax.cli bench run --batch 256 --budget 20 \
-        --out "$OUT/bench_run.json" 2>&1 | grep -v Warn | tail -8
+    if [ "${BENCH_TIMEOUT:-150}" -gt 0 ]; then
+        timeout "$BENCH_TIMEOUT" python -m acejax.cli bench run --batch 256 --budget 20 \
+            --out "$OUT/bench_run.json" 2>&1 | grep -v Warn | tail -8
+    fi
     t1=$(date +%s); echo "bench $((t1 - t0)) s"
-    # TABLE picks the goat-278 table (main: paper Table 3; 5, 6: the ablations).
-    timeout "${T3_TIMEOUT:-390}" python -m acejax.cli ablate --suite goat-278 \
-        --table "${TABLE:-main}" --batch 32 --ray processes --shards 8 --no-progress \
-        --out "$OUT/t3" > "$OUT/t3.log" 2>&1
-    rc=$?; t2=$(date +%s); echo "t3 rc=$rc $((t2 - t1)) s"
+    # TABLE picks the table (main: paper Table 3; 5, 6: the ablations). The run folder
+    # lives outside $OUT, so a next call on the still-warm machine resumes it (its
+    # checkpoints are far over what a call may bring back); $OUT gets its small outputs.
+    RUN=${RUN_DIR:-/tmp/acejax-gpu/t3}
+    resume=(); [ -f "$RUN/shards/plan.json" ] && resume=(--resume)
+    setsid python -m acejax.cli ablate --suite "${SUITE:-goat-278}" --table "${TABLE:-main}" \
+        --batch 32 --ray processes --shards 8 --no-progress --out "$RUN" "${resume[@]}" \
+        > "$OUT/t3.log" 2>&1 &
+    pid=$!
+    # a time limit for the whole process group: the shard processes go with their parent
+    ( sleep "${T3_TIMEOUT:-390}"; kill -TERM -- -$pid; sleep 15; kill -KILL -- -$pid ) \
+        > /dev/null 2>&1 &
+    killer=$!
+    wait $pid; rc=$?
+    pkill -P $killer 2> /dev/null; kill $killer 2> /dev/null
+    t2=$(date +%s); echo "t3 rc=$rc $((t2 - t1)) s (${resume[*]:-fresh})"
     grep -v "it/s" "$OUT/t3.log" | tail -c 2500
-    if [ $rc -eq 0 ]; then rm -rf "$OUT"/t3/shards/*/checkpoints "$OUT/t3/checkpoints"; fi
-    rm -f "$OUT"/t3/vlm-cache.sqlite* "$OUT"/t3/shards/*/vlm-cache.sqlite*
+    mkdir -p "$OUT/t3"
+    tar -C "$RUN" --exclude=checkpoints --exclude='vlm-cache.sqlite*' -cf - . | tar -C "$OUT/t3" -xf -
+    cat "$RUN"/shards/*/episodes.jsonl 2> /dev/null | wc -l | sed 's/$/ records so far/'
     du -sh "$OUT/t3" 2>/dev/null
     ;;
 *)
