@@ -38,6 +38,7 @@ is", "there is") dropped, simple plurals singularised, synonyms mapped to one ca
 from __future__ import annotations
 
 import re
+from functools import lru_cache
 
 # Phrases mapped to one canonical spelling (applied after lower-casing, longest first).
 SYNONYMS: dict[str, str] = {
@@ -112,7 +113,14 @@ def _singular(w: str) -> str:
 
 def normalize_answer(text: str) -> str:
     """Canonical form of an answer (see the module docstring)."""
-    s = " " + re.sub(r"[^a-z0-9' ]+", " ", str(text).lower()) + " "
+    return _normalized(str(text))
+
+
+# A suite build grades every common-sense guess against every answer of its houses (tens of
+# thousands of pairs over a few hundred strings): both are pure functions of strings.
+@lru_cache(maxsize=1 << 16)
+def _normalized(text: str) -> str:
+    s = " " + re.sub(r"[^a-z0-9' ]+", " ", text.lower()) + " "
     s = re.sub(r"\s+", " ", s)
     for phrase in _SYN_ORDER:
         s = s.replace(f" {phrase} ", f" {SYNONYMS[phrase]} ")
@@ -158,7 +166,12 @@ def _is_hedge(p: str, r: str) -> bool:
 
 def match_score(prediction: str, reference: str) -> int:
     """5 / 3 / 1 of one prediction against one reference answer (module docstring)."""
-    p, r = normalize_answer(prediction), normalize_answer(reference)
+    return _match_score(normalize_answer(prediction), normalize_answer(reference))
+
+
+@lru_cache(maxsize=1 << 16)
+def _match_score(p: str, r: str) -> int:
+    """:func:`match_score` of two normalised answers."""
     if p in NON_ANSWERS or not r:
         return 1
     pw, rw = p.split(), r.split()
