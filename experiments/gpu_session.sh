@@ -40,13 +40,14 @@ run)
     fi
     t1=$(date +%s); echo "bench $((t1 - t0)) s"
     # TABLE picks the table (main: paper Table 3; 5, 6: the ablations), ROWS a subset of its
-    # configurations (e.g. ace,no-dp for the EVP recovery analysis). The run folder
+    # configurations (e.g. ace,no-dp for the EVP recovery analysis), SEEDS the simulator seeds
+    # (e.g. 1,2). The run folder
     # lives outside $OUT, so a next call on the still-warm machine resumes it (its
     # checkpoints are far over what a call may bring back); $OUT gets its small outputs.
     RUN=${RUN_DIR:-/tmp/acejax-gpu/t3}
     resume=(); [ -f "$RUN/shards/plan.json" ] && resume=(--resume)
     setsid python -m acejax.cli ablate --suite "${SUITE:-goat-278}" --table "${TABLE:-main}" \
-        ${ROWS:+--rows "$ROWS"} --batch 32 --ray processes --shards 8 --no-progress \
+        ${ROWS:+--rows "$ROWS"} ${SEEDS:+--vlm-seeds "$SEEDS"} --batch 32 --ray processes --shards 8 --no-progress \
         --out "$RUN" "${resume[@]}" \
         > "$OUT/t3.log" 2>&1 &
     pid=$!
