@@ -45,7 +45,7 @@ run)
     # machine resumes it (its checkpoints are far over what a call may bring back); $OUT
     # gets its small outputs.
     RUN=${RUN_DIR:-/tmp/acejax-gpu/t3}
-    resume=(); [ -f "$RUN/shards/plan.json" ] && resume=(--resume)
+    resume=(); [ -n "$(ls -A "$RUN" 2> /dev/null)" ] && resume=(--resume)
     setsid python -m acejax.cli ablate --suite "${SUITE:-goat-278}" --table "${TABLE:-main}" \
         ${ROWS:+--rows "$ROWS"} ${SEEDS:+--vlm-seeds "$SEEDS"} --batch 32 --ray processes \
         --shards 8 --no-progress --out "$RUN" "${resume[@]}" > "$OUT/t3.log" 2>&1 &
@@ -60,7 +60,8 @@ run)
     grep -v "it/s" "$OUT/t3.log" | tail -c 2500
     mkdir -p "$OUT/t3"
     tar -C "$RUN" --exclude=checkpoints --exclude='vlm-cache.sqlite*' -cf - . | tar -C "$OUT/t3" -xf -
-    cat "$RUN"/shards/*/episodes.jsonl 2> /dev/null | wc -l | sed 's/$/ records so far/'
+    find "$RUN" -path '*shards/*' -name episodes.jsonl -exec cat {} + 2> /dev/null | wc -l \
+        | sed 's/$/ records so far/'
     du -sh "$OUT/t3" 2>/dev/null
     ;;
 *)
