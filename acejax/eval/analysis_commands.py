@@ -124,7 +124,7 @@ def run_analysis(args) -> dict:
         a, b = pairs["dp"]
         rec = an.evp_recovery(groups[b], groups[a])
         if rec.get("recorded") and rec["compared"]:
-            comps["evp_recovery"] = {"ace": a, "without": b, **rec}
+            comps["evp_recovery"] = {"ace_config": a, "without_config": b, **rec}
     out = Path(args.out) if args.out else Path(args.run_dir) / "analysis"
     if out.exists() and not out.is_dir():
         raise an.AnalysisError(f"--out is a file, not a folder ({out})")
@@ -260,13 +260,13 @@ def report_markdown(per: dict, pairs: dict, comps: dict, p, figs: dict) -> str:
         w, a = c["without"], c["ace"]
         fmt = lambda v: "--" if v is None else f"{v:.1f}"
         L += ["**EVP recovery** (subtasks where "
-              f"{c['without']} came within {c['near_m']:g} m of a goal view point and confirmed "
-              f"no object: {c['subtasks']} of {c['compared']} subtasks both ran)", "",
+              f"{c['without_config']} came within {c['near_m']:g} m of a goal view point and "
+              f"confirmed no object: {c['subtasks']} of {c['compared']} subtasks both ran)", "",
               "| configuration | subtasks | successes | SR | SPL | terminal EVPs (successful) |",
               "| --- | --- | --- | --- | --- | --- |",
-              f"| {c['without']} | {c['subtasks']} | {w['successes']} | {fmt(w['sr'])} | "
+              f"| {c['without_config']} | {c['subtasks']} | {w['successes']} | {fmt(w['sr'])} | "
               f"{fmt(w['spl'])} | -- |",
-              f"| {c['ace']} | {c['subtasks']} | {a['successes']} | {fmt(a['sr'])} | "
+              f"| {c['ace_config']} | {c['subtasks']} | {a['successes']} | {fmt(a['sr'])} | "
               f"{fmt(a['spl'])} | {a['terminal_evp']} ({a['terminal_evp_successes']}) |", ""]
     L += [f"## Weak-RTC commitment (r < {p.r_max}, commitment within K decisions)", ""]
     L += _curve_table(per, "weak_rtc", p.k_weak, "weak-RTC decisions")

@@ -252,6 +252,20 @@ def test_evp_recovery_selects_near_passes_without_object_evidence():
     assert an.evp_recovery([old], [ace]) == {"recorded": False}
 
 
+def test_evp_recovery_report_names_both_configurations():
+    from acejax.eval.analysis_commands import report_markdown
+    rec = {"recorded": True, "near_m": 1.0, "subtasks": 3, "compared": 5,
+           "without": {"successes": 1, "sr": 33.3, "spl": 16.7},
+           "ace": {"successes": 2, "sr": 66.7, "spl": 40.0, "terminal_evp": 2,
+                   "terminal_evp_successes": 2}}
+    g = an.analyze_group([_square_walk("s")], an.AnalysisParams(), {"eqa": 6})
+    comps = {"evp_recovery": {"ace_config": "run:ace", "without_config": "other:no-dp", **rec}}
+    md = report_markdown({"run:ace": g, "other:no-dp": g}, {}, comps, an.AnalysisParams(), {})
+    assert "subtasks where other:no-dp came within 1 m" in md
+    assert "| other:no-dp | 3 | 1 | 33.3 | 16.7 | -- |" in md
+    assert "| run:ace | 3 | 2 | 66.7 | 40.0 | 2 (2) |" in md
+
+
 def test_analyze_group_summarises_every_analysis():
     g = an.analyze_group([_reselect_unit(), _square_walk("s")], an.AnalysisParams(),
                          {"eqa": 6})
