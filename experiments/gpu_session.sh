@@ -5,7 +5,8 @@
 #
 #   bash experiments/gpu_session.sh prepare   # here, on the CPU, after the last code change:
 #                                             # suite-cache entries into .gpucache/suites
-#   bash experiments/gpu_session.sh run       # there: carry .gpucache (and .whl for yappi)
+#   bash experiments/gpu_session.sh pack-deps # here, once: NumPy and SciPy for the GPU into .whl
+#   bash experiments/gpu_session.sh run       # there: carry .gpucache and .whl
 #
 # The GPU host builds a suite in minutes of single-threaded Python; the prepared entries
 # (gzipped, ~7 MB for both suites) let it start at once. Their key holds a digest of the
@@ -29,10 +30,34 @@ for name in sys.argv[1:]:
     print("cached", name)
 PY
     ;;
+pack-deps)
+    # this machine's NumPy and SciPy as cp312 builds for the GPU image (see `run`)
+    tmp=$(mktemp -d); mkdir -p .whl "$tmp/tree"
+    python -m pip download -q --no-deps --only-binary=:all: --python-version 3.12 \
+        --implementation cp --platform manylinux_2_28_x86_64 --platform manylinux_2_27_x86_64 \
+        --platform manylinux_2_17_x86_64 --platform manylinux2014_x86_64 -d "$tmp" \
+        "numpy==$(python -c 'import numpy; print(numpy.__version__)')" \
+        "scipy==$(python -c 'import scipy; print(scipy.__version__)')" || exit 1
+    for w in "$tmp"/*.whl; do (cd "$tmp/tree" && unzip -qo "$w"); done
+    find "$tmp/tree" -type d -name tests -prune -exec rm -rf {} +
+    tar -C "$tmp/tree" -cf - . | xz -6 > .whl/numpy-scipy-cp312.tar.xz
+    rm -rf "$tmp"; ls -la .whl
+    ;;
 run)
     export PYTHONUNBUFFERED=1 ACEJAX_SUITE_CACHE=$PWD/.gpucache/suites PYTHONPATH=.
     nvidia-smi -L; nproc
-    python -c "import numpy, scipy, jax; print(numpy.__version__, scipy.__version__, jax.__version__, jax.devices())"
+    # The suite cache's key holds the NumPy and SciPy versions, and the image's are not the
+    # ones the entries were built with. This machine's versions travel in .whl (cp312 wheels
+    # unpacked without their tests and packed as numpy-scipy-cp312.tar.xz, to fit a call's
+    # 64 MiB) and go first on the path when they import cleanly there.
+    deps=/tmp/acejax-deps
+    if [ -f .whl/numpy-scipy-cp312.tar.xz ] && [ ! -d $deps/numpy ]; then
+        mkdir -p $deps && tar -C $deps -xJf .whl/numpy-scipy-cp312.tar.xz
+        python -m pip install -q --no-deps --no-index --target $deps .whl/*.whl > /dev/null 2>&1
+    fi
+    if [ -d $deps/numpy ] && PYTHONPATH=$deps python -c "import numpy, scipy.ndimage, jax.numpy"; then
+        export PYTHONPATH=$deps:.
+    fi
     t0=$(date +%s)
     if [ "${BENCH_TIMEOUT:-150}" -gt 0 ]; then
         timeout "$BENCH_TIMEOUT" python -m acejax.cli bench run --batch 256 --budget 20 \
@@ -65,5 +90,5 @@ run)
     du -sh "$OUT/t3" 2>/dev/null
     ;;
 *)
-    echo "usage: $0 prepare|run" >&2; exit 2 ;;
+    echo "usage: $0 prepare|pack-deps|run" >&2; exit 2 ;;
 esac
