@@ -464,12 +464,18 @@ class FrontierEvidenceRequest(KindRequest):
 class HolisticChoiceRequest(KindRequest):
     """Baseline-1 (§V-E): snapshots and frontier views in one context; the VLM picks one
     executable option. Reply ``{"choice": "snapshot"|"frontier", "index": int,
-    "answer": str}`` (answer for questions when a snapshot is chosen)."""
+    "answer": str, "object": int|None}`` (answer for questions when a snapshot is chosen).
+
+    For goal tasks the snapshots' detected objects are listed too (``objects``, each with the
+    snapshot it is in, its detector label and a crop), and choosing a snapshot names one of
+    them (``object``, an index into ``objects`` within that snapshot): the object the agent
+    then walks to, as 3D-Mem's "Snapshot i, Object j" choice on which Baseline-1 is built."""
 
     kind: ClassVar[str] = "holistic_choice"
     task: Task
     snapshots: tuple[ImageRef, ...] = ()
     frontiers: tuple[ImageRef, ...] = ()
+    objects: tuple[ObjectCandidate, ...] = ()
 
     def __post_init__(self):
         _need_task("HolisticChoiceRequest", self.task)
@@ -477,22 +483,44 @@ class HolisticChoiceRequest(KindRequest):
         fronts = _need_images("HolisticChoiceRequest.frontiers", self.frontiers, min_count=0)
         if not snaps and not fronts:
             raise RequestError("HolisticChoiceRequest: needs at least one snapshot or frontier")
+        objs = tuple(self.objects)
+        if objs and self.task.is_question:
+            raise RequestError("HolisticChoiceRequest.objects: for goal tasks only")
+        for j, c in enumerate(objs):
+            if not isinstance(c, ObjectCandidate):
+                raise RequestError(f"HolisticChoiceRequest.objects[{j}]: needs an "
+                                   "ObjectCandidate")
+            if c.snapshot is None or not 0 <= c.snapshot < len(snaps):
+                raise RequestError(f"HolisticChoiceRequest.objects[{j}].snapshot="
+                                   f"{c.snapshot!r}: needs an index into snapshots")
         object.__setattr__(self, "snapshots", snaps)
         object.__setattr__(self, "frontiers", fronts)
+        object.__setattr__(self, "objects", objs)
 
     def images(self):
         return (self.task.goal_images()
                 + tuple(s.with_caption(f"Snapshot {k}") for k, s in enumerate(self.snapshots))
+                + tuple(c.crop.with_caption(f"Object {j} crop")
+                        for j, c in enumerate(self.objects) if c.crop is not None)
                 + tuple(f.with_caption(f"Frontier {i}") for i, f in enumerate(self.frontiers)))
 
     def placeholders(self, fragments):
         rule = fragments["answer_rule.question" if self.task.is_question else "answer_rule.goal"]
+        objects = ""  # empty without objects, so question prompts read as they always did
+        if self.objects:
+            lines = []
+            for j, c in enumerate(self.objects):
+                crop = f" (crop: image \"Object {j} crop\")" if c.crop is not None else ""
+                lines.append(f"Object {j}: {_quoted(c.label)} in Snapshot {c.snapshot}{crop}")
+            objects = "\n\n" + fragments["object_rule.holistic"] + "\n" + "\n".join(lines)
         return {**super().placeholders(fragments), "n_snapshots": str(len(self.snapshots)),
-                "n_frontiers": str(len(self.frontiers)), "answer_rule": rule}
+                "n_frontiers": str(len(self.frontiers)), "answer_rule": rule,
+                "objects": objects}
 
     def context(self):
         return {"n_snapshots": len(self.snapshots), "n_frontiers": len(self.frontiers),
-                "question": self.task.is_question}
+                "question": self.task.is_question,
+                "object_snapshots": tuple(c.snapshot for c in self.objects)}
 
 
 @dataclass(frozen=True, eq=False)
@@ -674,6 +702,14 @@ def _check_holistic(v, ctx):
     _index(v, "index", n)
     if v["choice"] == "snapshot" and ctx.get("question"):
         _nonempty_answer(v)
+    owners = ctx.get("object_snapshots") or ()
+    if v["choice"] == "snapshot" and owners:
+        _index(v, "object", len(owners))
+        if owners[v["object"]] != v["index"]:
+            fail("$.object", f"object {v['object']} is in Snapshot {owners[v['object']]}, "
+                             f"not in Snapshot {v['index']}")
+    else:
+        v["object"] = None
 
 
 def _check_sufficiency(v, ctx):
@@ -726,7 +762,9 @@ SCHEMAS: dict[str, Schema] = {s.kind: s for s in (
     Schema("place_type", {"place": Field("enum", choices=PLACE_TYPES)}),
     Schema("frontier_evidence", {"useful": Field("bool")}),
     Schema("holistic_choice", {"choice": Field("enum", choices=HOLISTIC_CHOICES),
-                               "index": Field("int", lo=0), "answer": _ANSWER}, _check_holistic),
+                               "index": Field("int", lo=0), "answer": _ANSWER,
+                               "object": Field("int", required=False, nullable=True, lo=0)},
+           _check_holistic),
     Schema("sufficiency", {"sufficient": Field("bool"), "image": _OPT_INDEX, "answer": _ANSWER},
            _check_sufficiency),
     Schema("final_answer", {"answer": Field("string", nonempty=True)}),
@@ -743,8 +781,8 @@ SCHEMAS: dict[str, Schema] = {s.kind: s for s in (
 def _holistic_fallback(req) -> dict:
     # Keep exploring (frontier 0) rather than commit to an answer no valid reply supported.
     if req is not None and not req.frontiers:
-        return {"choice": "frontier", "index": -1, "answer": ""}
-    return {"choice": "frontier", "index": 0, "answer": ""}
+        return {"choice": "frontier", "index": -1, "answer": "", "object": None}
+    return {"choice": "frontier", "index": 0, "answer": "", "object": None}
 
 
 @dataclass(frozen=True)
@@ -783,7 +821,8 @@ KINDS: dict[str, KindSpec] = {k.name: k for k in (
     _spec(HiddenSpaceRequest, [], 24, {"score": 0.0}, "Eq. 19"),
     _spec(PlaceTypeRequest, ["choices"], 24, {"place": "unknown"}, "Eq. 16"),
     _spec(FrontierEvidenceRequest, ["task", "detected"], 24, {"useful": False}, "Eq. 17"),
-    _spec(HolisticChoiceRequest, ["task", "n_snapshots", "n_frontiers", "answer_rule"], 128,
+    _spec(HolisticChoiceRequest, ["task", "n_snapshots", "n_frontiers", "answer_rule", "objects"],
+          128,
           _holistic_fallback, "Baseline-1"),
     _spec(SufficiencyRequest, ["task", "last", "answer_rule"], 128,
           {"sufficient": False, "image": None, "answer": ""}, "Baseline-2"),

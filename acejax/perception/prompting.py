@@ -27,7 +27,7 @@ from acejax.perception.kinds import KINDS, KindRequest, kind_spec
 _FRAGMENT_NAMES = (
     "task.question", "task.object", "task.description", "task.image", "answer_rule.question",
     "answer_rule.goal", "none_nearby", "none", "proposal_shown", "proposal_absent",
-    "views_note",
+    "views_note", "object_rule.holistic",
 )
 _OPENEQA_FIELDS = ("question", "answer", "prediction", "extra_answers")
 

@@ -311,6 +311,13 @@ class SlotAgent:
                 return k
         return None
 
+    def _offered_objects(self, v: SlotView) -> list[int]:
+        """Rows of the objects a selection may offer: not rejected, shown in a snapshot, the
+        ``MAX_OBJECT_CANDIDATES`` most confident first."""
+        rows = [int(i) for i in np.flatnonzero(v.object_valid) if int(i) not in self.rejected
+                and self._snapshot_of_object(v, int(i)) is not None]
+        return sorted(rows, key=lambda i: -float(v.object_confidence[i]))[:MAX_OBJECT_CANDIDATES]
+
     def _candidate(self, v: SlotView, row: int) -> ObjectCandidate:
         k = self._snapshot_of_object(v, row)
         crop = None if k is None else self._object_crop(v.snapshots[k][0], v.object_position[row])
@@ -464,12 +471,18 @@ class SlotAgent:
             fronts = [self._image(k) for _, k in fidx]
             if not snaps and not fronts:
                 return None, None
-            (resp,) = yield [HolisticChoiceRequest(task, snapshots=tuple(snaps), frontiers=tuple(fronts))]
+            # 3D-Mem's "Snapshot i, Object j": the snapshots' objects are offered with them
+            # (the same candidate budget as Eq. 9's), and a chosen snapshot names the object
+            # to walk to.
+            rows = self._offered_objects(v)
+            objects = tuple(self._candidate(v, i) for i in rows)
+            (resp,) = yield [HolisticChoiceRequest(task, snapshots=tuple(snaps),
+                                                   frontiers=tuple(fronts), objects=objects)]
             k = resp.value["index"]
-            if resp.value["choice"] == "snapshot" and 0 <= k < len(v.snapshots):
-                rows = [r for r in v.snapshots[k][1] if v.object_label[r] == self.goal_category]
-                if rows:
-                    return self._approach(v.object_position[rows[0]], APPROACH_OBJECT), True
+            if resp.value["choice"] == "snapshot":
+                j = resp.value.get("object")
+                if j is not None and 0 <= j < len(rows):
+                    return self._approach(v.object_position[rows[j]], APPROACH_OBJECT), True
                 return None, False
             return (StepPlan(external_choice=fidx[k][0] if 0 <= k < len(fidx) else -1),
                     (yield from self._frontier_feedback(v, closing)))
@@ -484,9 +497,7 @@ class SlotAgent:
         # Eq. 9 object-snapshot selection over O_t and S_t (EVPLV, and "w/o EVPLV" too).
         # Eq. 9 pairs an object with a snapshot showing it; objects S_t's set cover left out
         # (snapshot capacity) cannot be offered.
-        rows = [int(i) for i in np.flatnonzero(v.object_valid) if int(i) not in self.rejected
-                and self._snapshot_of_object(v, int(i)) is not None]
-        rows = sorted(rows, key=lambda i: -float(v.object_confidence[i]))[:MAX_OBJECT_CANDIDATES]
+        rows = self._offered_objects(v)
         if rows and v.snapshots:
             cands = [self._candidate(v, i) for i in rows]
             (sel,) = yield [ObjectSelectRequest(task, snapshots=tuple(self._snapshot_images(v)),

@@ -85,7 +85,7 @@ def examples() -> dict[str, Example]:
         "holistic_choice": Example(
             K.HolisticChoiceRequest(Q, (solid(17),), (solid(18), solid(19))),
             '{"choice": "snapshot", "index": 0, "answer": "blue"}',
-            {"choice": "snapshot", "index": 0, "answer": "blue"},
+            {"choice": "snapshot", "index": 0, "answer": "blue", "object": None},
             [('{"choice": "snapshot", "index": 1, "answer": "blue"}', "$.index"),
              ('{"choice": "snapshot", "index": 0}', "$.answer"),
              ('{"choice": "frontier", "index": 2}', "$.index"),

@@ -28,6 +28,33 @@ def test_valid_reply_round_trip(kind):
     assert K.parse_reply(kind, f"Sure.\n```json\n{ex.reply}\n```", ctx) == value
 
 
+def test_goal_holistic_choice_names_an_object_of_the_chosen_snapshot():
+    """Baseline-1 on goal tasks (3D-Mem's "Snapshot i, Object j"): the listed objects are in
+    the prompt with their crops, and a snapshot choice must name one of its own objects."""
+    objs = (K.ObjectCandidate("chair", 0, solid(60)), K.ObjectCandidate("armchair", 1, solid(61)),
+            K.ObjectCandidate("sofa", 1))
+    req = K.HolisticChoiceRequest(GOAL, (solid(62), solid(63)), (solid(64),), objects=objs)
+    ctx = req.context()
+    ok = K.parse_reply("holistic_choice", '{"choice": "snapshot", "index": 1, "object": 1}', ctx)
+    assert ok == {"choice": "snapshot", "index": 1, "answer": "", "object": 1}
+    # a frontier choice carries no object, whatever the reply said
+    front = K.parse_reply("holistic_choice", '{"choice": "frontier", "index": 0, "object": 2}', ctx)
+    assert front["object"] is None
+    for text in ('{"choice": "snapshot", "index": 1}',  # no object named
+                 '{"choice": "snapshot", "index": 1, "object": 0}',  # object 0 is in Snapshot 0
+                 '{"choice": "snapshot", "index": 0, "object": 3}'):  # no object 3
+        with pytest.raises(ReplyError) as e:
+            K.parse_reply("holistic_choice", text, ctx)
+        assert e.value.path == "$.object", text
+    captions = [im.caption for im in req.images()]
+    assert captions == ["Snapshot 0", "Snapshot 1", "Object 0 crop", "Object 1 crop",
+                        "Frontier 0"]
+    with pytest.raises(RequestError):  # an object must name an offered snapshot
+        K.HolisticChoiceRequest(GOAL, (solid(62),), objects=(K.ObjectCandidate("chair", 1),))
+    with pytest.raises(RequestError):  # questions are answered, not walked to
+        K.HolisticChoiceRequest(Q, (solid(62),), objects=(K.ObjectCandidate("chair", 0),))
+
+
 @pytest.mark.parametrize("kind, text, path", [
     (k, text, path) for k in sorted(K.KINDS) for text, path in EX[k].invalid])
 def test_invalid_reply_names_the_field(kind, text, path):

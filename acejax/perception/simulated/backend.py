@@ -60,8 +60,9 @@ hidden_space (h)    0.55 x open space (share of pixels beyond 3.5 m at the perce
                     doors count fully, closed 0.6); + noise
 place_type (l)      the judged place type ("unknown" without room-typical objects)
 frontier_evidence   useful iff a new view matches the goal
-holistic_choice     a snapshot that answers / shows the goal (largest), else the frontier
-                    with the highest r + h/2
+holistic_choice     a snapshot that answers the question (largest), or for a goal the listed
+                    object that looks like it (as object_select) and its snapshot; else the
+                    frontier with the highest r + h/2
 sufficiency         as crop_verify (questions) or "a view matches" (goals), over the views
 final_answer        the best readable answer over the views (a location in the room the views
                     show together), else a common-sense guess from the question alone (the
@@ -109,7 +110,9 @@ from acejax.perception.simulated.seeing import (FAR_DEPTH_M, Percept, PlaceReadi
 from acejax.tasks.eqa import ELECTRIC, USES
 from acejax.world import vocab
 
-SIM_VERSION = 3
+# 4: Baseline-1's goal-task holistic choice names one of the listed snapshot objects (3D-Mem's
+# "Snapshot i, Object j"); every other reply is as in 3.
+SIM_VERSION = 4
 _IMAGE_TOKENS = 255  # a 360² image at "high" detail: one 512 tile (170) + the overview (85)
 
 
@@ -652,9 +655,15 @@ class SimulatedVLM(Backend):
         return {"consistent": False, "answer": "", "support": []}
 
     def _k_object_select(self, spec, request):
-        t = self.target(spec.task)
+        return {"choice": self._best_candidate(spec.snapshots, spec.candidates,
+                                               self.target(spec.task))}
+
+    def _best_candidate(self, snapshots, candidates, t: Target) -> int:
+        """The candidate object that looks most like the target (largest matching area of
+        its crop's main object; without a crop, its label against the target's category and
+        the snapshot it is in), or -1 when none does."""
         best, best_area = -1, 0.0
-        for j, cand in enumerate(spec.candidates):
+        for j, cand in enumerate(candidates):
             area = 0.0
             if cand.crop is not None:
                 seen = self.see(cand.crop)
@@ -662,11 +671,11 @@ class SimulatedVLM(Backend):
                 if main is not None and self.matches(seen, main, t):
                     area = main.area
             elif t.category is not None and cand.label.strip().lower() == t.category:
-                m = self._matches(self.see(spec.snapshots[cand.snapshot]), t)
+                m = self._matches(self.see(snapshots[cand.snapshot]), t)
                 area = m[0].area if m else 0.0
             if area > best_area:
                 best, best_area = j, area
-        return {"choice": best}
+        return best
 
     def _look_of(self, cand) -> tuple[Percept, Seen] | None:
         """The object a candidate's crop is about, as it looks (None without a crop or when
@@ -770,10 +779,18 @@ class SimulatedVLM(Backend):
     def _k_holistic_choice(self, spec, request):
         t = self.target(spec.task)
         question = spec.task.is_question
-        best = self._best_claim(spec.snapshots, t, question,
-                                self._request_rng(request, "claim"))
-        if best is not None:
-            return {"choice": "snapshot", "index": best[0], "answer": best[2]}
+        if question:
+            best = self._best_claim(spec.snapshots, t, question,
+                                    self._request_rng(request, "claim"))
+            if best is not None:
+                return {"choice": "snapshot", "index": best[0], "answer": best[2]}
+        else:
+            # A goal's snapshot is chosen through the listed object it shows, by the same
+            # reading of the crops as Eq. 9's object selection.
+            j = self._best_candidate(spec.snapshots, spec.objects, t)
+            if j >= 0:
+                return {"choice": "snapshot", "index": spec.objects[j].snapshot, "object": j,
+                        "answer": ""}
         if spec.frontiers:
             scores = []
             for i, f in enumerate(spec.frontiers):
@@ -782,8 +799,12 @@ class SimulatedVLM(Backend):
                 scores.append(self._score(self.cue_score(seen, t), g)
                               + 0.5 * self._score(self.hidden_score(seen), g))
             return {"choice": "frontier", "index": int(np.argmax(scores)), "answer": ""}
-        return {"choice": "snapshot", "index": 0,
-                "answer": self.guess(t) if question else ""}
+        if question or not spec.objects:
+            return {"choice": "snapshot", "index": 0,
+                    "answer": self.guess(t) if question else ""}
+        # nothing left to explore and no object read as the goal: the most confident one
+        return {"choice": "snapshot", "index": spec.objects[0].snapshot, "object": 0,
+                "answer": ""}
 
     def _k_sufficiency(self, spec, request):
         t = self.target(spec.task)
