@@ -20,7 +20,8 @@ set -u
 SUITES=("goat-278" "procedural:eqa=256,houses=64,seed=7")
 case "${1:-}" in
 prepare)
-    mkdir -p .gpucache/suites
+    # only this code's entries travel (a call carries 64 MiB)
+    rm -rf .gpucache/suites; mkdir -p .gpucache/suites
     ACEJAX_SUITE_CACHE=$PWD/.gpucache/suites python - "${SUITES[@]}" <<'PY'
 import sys
 from acejax.config import SimConfig

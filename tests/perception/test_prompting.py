@@ -78,7 +78,7 @@ def test_fragments_parser():
     text = "# comment\n" + "".join(f"[{n}]\nvalue of {n}\n" for n in (
         "task.question", "task.object", "task.description", "task.image",
         "answer_rule.question", "answer_rule.goal", "none_nearby", "none", "proposal_shown",
-        "proposal_absent", "views_note"))
+        "proposal_absent", "views_note", "object_rule.holistic"))
     frags = parse_fragments(text)
     assert frags["none"] == "value of none"
     with pytest.raises(PerceptionConfigError, match="missing"):
