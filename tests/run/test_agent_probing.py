@@ -396,3 +396,32 @@ def test_baseline1_goal_eq17_asks_the_frontier_evidence_on_closing(vlm):
     plan, rounds = vlm.think(a, view(frontiers=[(5.0, 0.0)], walked=1.0, remaining=0.0))
     assert rounds == [["holistic_choice"], ["frontier_evidence"]]
     assert plan.external_choice == 0 and plan.decisive is False
+
+
+def test_baseline1_goal_snapshot_choice_walks_to_the_named_object_and_stops_unverified(vlm):
+    """3D-Mem's "Snapshot i, Object j": the snapshots' objects are offered (by confidence,
+    with crops), and the named object is approached whatever its detector label; on arrival
+    Baseline-1 stops without verifying."""
+    vlm.set(holistic_choice={"choice": "snapshot", "index": 0, "object": 1, "answer": ""})
+    a = goal_agent(method("baseline-1"))
+    plan, rounds = vlm.think(a, view(objects=OBJECTS, snapshots=SNAP, frontiers=[(5.0, 0.0)]))
+    req = vlm.asked[0]
+    assert rounds == [["holistic_choice"]]
+    assert [(c.label, c.snapshot) for c in req.objects] == [("chair", 0), ("sofa", 0)]
+    assert all(c.crop is not None for c in req.objects)
+    assert a.phase == APPROACH_OBJECT and plan.target == (2.5, 1.0)  # the sofa, not a chair
+    vlm.set()
+    plan, rounds = vlm.think(a, arrive())
+    assert rounds == [] and plan.stop
+
+
+def test_baseline1_goal_snapshot_choice_without_a_valid_object_falls_back_to_exploring(vlm):
+    """A reply naming an object of another snapshot fails validation; after the repair retry
+    the counted fallback keeps exploring (frontier 0) instead of ending the subtask."""
+    vlm.set(holistic_choice={"choice": "snapshot", "index": 1, "object": 0, "answer": ""},
+            frontier_evidence={"useful": False})
+    a = goal_agent(method("baseline-1"))
+    snaps = [(S0, [0]), (S1, [1])]
+    plan, rounds = vlm.think(a, view(objects=OBJECTS, snapshots=snaps, frontiers=[(5.0, 0.0)]))
+    assert rounds[0] == ["holistic_choice"]
+    assert a.phase == EXPLORE and not plan.stop and plan.external_choice == 0
