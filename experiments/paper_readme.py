@@ -4,9 +4,10 @@
     python experiments/paper_readme.py          # rewrite README.md from what results/paper holds
 
 ``--publish DIR`` copies the small outputs of a finished ``acejax ablate`` folder (with or
-without ``--vlm-seeds``) into ``results/paper/<name of DIR>/`` (``DIR=NAME``: into
+without ``--vlm-seeds``, or a ``--vlm-set`` Table 7) into ``results/paper/<name of DIR>/`` (``DIR=NAME``: into
 ``results/paper/NAME/``, replacing what that folder held): tables (``*.md``, ``*.csv``,
-``*.png``), ``tables.json``, the summary, each seed's ``run.json`` and a gzip of its
+``*.png``), ``tables.json`` (``table7.json``), the summary, each seed's (backend's)
+``run.json`` and a gzip of its
 ``episodes.jsonl`` when all of them together stay under 5 MB (``gunzip -k`` them to re-run
 ``acejax analyze``). Then ``results/paper/README.md`` is rewritten: per table the command
 that made it, suite, simulator seeds, wall time and device, the table itself and our Δs beside
@@ -28,19 +29,26 @@ from acejax.eval.ablation import comparison_markdown, levels_markdown, table_mar
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "results" / "paper"
 MAX_EPISODES_BYTES = 5 * 1024 * 1024
-KEEP = ("*.md", "*.csv", "*.png", "tables.json", "summary.json")
+KEEP = ("*.md", "*.csv", "*.png", "tables.json", "table7.json", "summary.json")
 MARKER = "<!-- written by experiments/paper_readme.py above this line; notes below are kept -->"
 
 
 def _seed_dirs(run: Path) -> list[Path]:
+    """The run folders of a table: one per simulator seed, one per backend (Table 7), or the
+    table's own folder."""
     dirs = sorted(run.glob("seed-*"), key=lambda p: int(p.name.split("-", 1)[1]))
-    return dirs or [run]
+    return dirs or sorted(p for p in run.glob("vlm/*") if p.is_dir()) or [run]
+
+
+def _is_table(folder: Path) -> bool:
+    return (folder / "tables.json").is_file() or (folder / "table7.json").is_file()
 
 
 def publish(run: Path, dest_root: Path = PAPER, name: str | None = None) -> Path:
     """Copy the small outputs of ``run`` into ``dest_root/<run name>/``; returns that folder."""
-    if not (run / "tables.json").is_file():
-        raise SystemExit(f"paper_readme: {run} has no tables.json (not a finished acejax ablate)")
+    if not _is_table(run):
+        raise SystemExit(f"paper_readme: {run} has no tables.json or table7.json (not a "
+                         "finished acejax ablate)")
     dest = dest_root / (name or run.name)
     if name and dest.exists():
         shutil.rmtree(dest)  # an earlier version of this table: superseded, not mixed in
@@ -50,8 +58,8 @@ def publish(run: Path, dest_root: Path = PAPER, name: str | None = None) -> Path
             shutil.copy2(f, dest / f.name)
     packed = []
     for sd in _seed_dirs(run):
-        sub = dest if sd == run else dest / sd.name
-        sub.mkdir(exist_ok=True)
+        sub = dest if sd == run else dest / sd.relative_to(run)
+        sub.mkdir(parents=True, exist_ok=True)
         for name in ("run.json", "summary.json", "summary.md"):
             if (sd / name).is_file():
                 shutil.copy2(sd / name, sub / name)
@@ -67,7 +75,8 @@ def publish(run: Path, dest_root: Path = PAPER, name: str | None = None) -> Path
 def _command(folder: Path) -> str:
     """The invocation that built the tables (tables.json; without ``--resume``), else the first
     invocation of its first seed's run (run.json)."""
-    argv = json.loads((folder / "tables.json").read_text()).get("argv")
+    doc = folder / ("tables.json" if (folder / "tables.json").is_file() else "table7.json")
+    argv = json.loads(doc.read_text()).get("argv")
     if argv:
         return "acejax " + " ".join(argv)
     for sd in _seed_dirs(folder):
@@ -80,6 +89,16 @@ def _command(folder: Path) -> str:
 
 
 def _section(folder: Path) -> tuple[list[str], list[tuple[dict, dict]]]:
+    if not (folder / "tables.json").is_file():  # Table 7: its table and the paper's beside
+        doc = json.loads((folder / "table7.json").read_text())
+        wall = (f"{doc['wall_s'] / 60:.0f} min wall on {doc.get('device', 'unknown')}"
+                if "wall_s" in doc else "wall time not recorded")
+        lines = [f"## {folder.name}", "", f"- Command: `{_command(folder)}`",
+                 f"- Suite `{doc.get('suite', '?')}`; {wall}.", "",
+                 (folder / "table7.md").read_text()]
+        if (folder / "table7_paper.md").is_file():
+            lines.append((folder / "table7_paper.md").read_text())
+        return lines, []
     doc = json.loads((folder / "tables.json").read_text())
     lines = [f"## {folder.name}", "",
              f"- Command: `{_command(folder)}`",
@@ -97,7 +116,7 @@ def _section(folder: Path) -> tuple[list[str], list[tuple[dict, dict]]]:
 
 
 def readme(root: Path = PAPER) -> str:
-    folders = sorted(p for p in root.iterdir() if (p / "tables.json").is_file())
+    folders = sorted(p for p in root.iterdir() if _is_table(p))
     body, pairs = [], []
     for f in folders:
         lines, ps = _section(f)

@@ -582,6 +582,28 @@ def vlm_markdown(rows: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def vlm_paper_markdown(rows: list[dict]) -> str:
+    """ACE's Table 7 rows beside the paper's for the model each is priced as (empty when no
+    row is priced as a model the paper reports on its task)."""
+    from acejax.eval.paper_values import VLM_REPLACEMENT
+    lines = []
+    for r in rows:
+        paper = VLM_REPLACEMENT.get((r["task"], r["priced_as"]))
+        if r.get("config") not in (None, "ace") or paper is None:
+            continue
+        lines.append(f"| {r['task']} | {r['vlm']} | {r['priced_as']} | {paper[0]:.1f} | "
+                     f"{r['metric']:.1f} [{r['metric_ci'][0]:.1f}, {r['metric_ci'][1]:.1f}] | "
+                     f"{paper[1]:.1f} | {r['spl']:.1f} [{r['spl_ci'][0]:.1f}, "
+                     f"{r['spl_ci'][1]:.1f}] | {r['units']} |")
+    if not lines:
+        return ""
+    head = ("**Table 7: ACE's rows beside the paper's `tab:vlm_replacement`** (each simulated "
+            "preset beside the model it is priced as; the paper's VLMs on HM3D). LLM-Match or "
+            "SR, percent; ours with its 95% bootstrap CI.")
+    return "\n".join([head, "", "| Task | VLM | paper's model | Paper | Ours [95% CI] | "
+                       "Paper SPL | Our SPL [95% CI] | n |", "|" + " --- |" * 8] + lines) + "\n"
+
+
 def vlm_csv(rows: list[dict]) -> str:
     buf = io.StringIO()
     cols = ["task", "vlm", "config", "model", "priced_as", "price_in_per_m", "price_out_per_m",

@@ -238,15 +238,28 @@ def _vlm_table(s, suite, backends, methods, tasks, out: Path, t0: float) -> int:
             for m in methods:
                 recs = [r for r in records if r["config"] == m]
                 rows.append(ab.vlm_row(b, model, recs, task, prices, config=m))
-    write_json(out / "table7.json", {"rows": rows})
+    from acejax.render.bench import device_label
+    wall = time.time() - t0
+    if s["resume"] and (out / "table7.json").is_file():  # the earlier invocations' time too
+        import json
+        try:
+            wall += float(json.loads((out / "table7.json").read_text()).get("wall_s", 0.0))
+        except (ValueError, OSError):
+            pass
+    argv = [a for a in sys.argv[1:] if a != "--resume"]
+    write_json(out / "table7.json", {"rows": rows, "suite": s["suite"], "wall_s": round(wall, 1),
+                                     "device": device_label(), "argv": argv})
     from acejax.run.sweep_commands import write_text
     write_text(out / "table7.md", ab.vlm_markdown(rows))
     write_text(out / "table7.csv", ab.vlm_csv(rows))
+    versus = ab.vlm_paper_markdown(rows)
+    if versus:
+        write_text(out / "table7_paper.md", versus)
     from acejax.eval.plots import metric_bars
     for task in sorted(tasks):
         trows = [dict(r, label=f"{r['vlm']} ({r['config']})") for r in rows if r["task"] == task]
         metric_bars(trows, [("metric", trows[0]["metric_name"]), ("spl", "SPL")], "label",
                     out / f"table7_{task}.png", title=f"Table 7 ({task})")
-    sys.stdout.write(ab.vlm_markdown(rows))
+    sys.stdout.write(ab.vlm_markdown(rows) + (f"\n{versus}" if versus else ""))
     sys.stdout.write(f"\nresults in {out} ({time.time() - t0:.0f} s)\n")
     return 0

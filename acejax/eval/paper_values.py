@@ -11,6 +11,8 @@ Transcribed from ``shared/paper/ace-paper.tex`` (GPT-4o as the VLM throughout):
 - Table 4 (``tab:ablation_aeqa_components``): A-EQA 41-subset, LLM-Match and LLM-Match SPL.
 - Table 5 (``tab:ablation_goat_components``): GOAT-Bench 278-subset, SR and SPL (DP = EVPLV).
 - Table 6 (``tab:evp_bbox_comparison``): GOAT-Bench 278-subset, ACE w. bbox against ACE.
+- Table 7 (``tab:vlm_replacement``): ACE with each VLM, A-EQA 184-subset and GOAT-Bench
+  278-subset (:data:`VLM_REPLACEMENT`).
 
 Each row keeps the value and the Δ the paper prints (a printed Δ can differ by 0.1 from the
 difference of two printed values through rounding); Δ follows the paper's rule, which
@@ -92,6 +94,20 @@ ABLATIONS: dict[int, PaperTable] = {
                       "ace-bbox": ((74.2, -2.1), (47.7, -2.8)),  # Δ not printed: 74.2-76.3
                       "ace": ((76.3, None), (50.5, None)),
                   })),
+}
+
+
+# Table 7: (our task, model as priced by acejax.perception.pricing) -> (LLM-Match or SR, SPL)
+# of ACE with that VLM. Our rows are simulated presets priced as one of these models; which
+# preset stands in for which model is the run's choice (``--vlm-set sim:weak@qwen3-vl-32b``).
+VLM_REPLACEMENT: dict[tuple[str, str], tuple[float, float]] = {
+    ("eqa", "qwen3-vl-32b"): (50.5, 37.7),
+    ("eqa", "qwen3.5-27b"): (54.6, 45.8),
+    ("eqa", "qwen3.5-35b"): (53.6, 49.7),
+    ("eqa", "qwen3.5-397b"): (56.9, 53.4),
+    ("eqa", "gpt-4o"): (60.4, 50.2),
+    ("goat", "qwen3.5-397b"): (72.4, 51.1),
+    ("goat", "gpt-4o"): (76.3, 50.5),
 }
 
 

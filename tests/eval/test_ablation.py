@@ -208,6 +208,11 @@ def test_vlm_set_parsing_and_table7_row_cost():
     assert "| eqa | sim:weak | -- |" in md
     table = list(csv.DictReader(io.StringIO(ab.vlm_csv([row, unpriced]))))
     assert len(table) == 2 and table[0]["config"] == "ace"
+    # beside the paper's tab:vlm_replacement: only ACE rows priced as a model it reports
+    versus = ab.vlm_paper_markdown([row, unpriced, dict(row, config="blind")])
+    assert versus.count("| eqa |") == 1
+    assert "| eqa | sim:strong | gpt-4o | 60.4 | 75.0 [" in versus and "| 50.2 |" in versus
+    assert ab.vlm_paper_markdown([unpriced]) == ""
 
 
 def test_vlm_set_tables_from_experiment_files():

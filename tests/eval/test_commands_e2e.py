@@ -150,7 +150,9 @@ def test_ablation_pools_simulator_seeds_and_compares_with_the_paper(runs, tmp_pa
 
 def test_vlm_replacement_table(runs):
     root, _ = runs
-    rows = json.loads((root / "vlm" / "table7.json").read_text())["rows"]
+    doc = json.loads((root / "vlm" / "table7.json").read_text())
+    rows = doc["rows"]
+    assert doc["wall_s"] > 0 and doc["device"] and "--vlm-set" in doc["argv"]
     assert [r["vlm"] for r in rows] == ["sim:strong", "sim:weak"]
     strong, weak = rows
     assert strong["priced_as"] == "gpt-4o" and strong["tokens_in"] > 0

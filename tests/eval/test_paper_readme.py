@@ -89,3 +89,36 @@ def test_readme_keeps_the_notes_below_its_marker(tmp_path, monkeypatch):
     assert mod.main() == 0
     text = (root / "README.md").read_text()
     assert "old generated part" not in text and text.endswith(mod.MARKER + "\nWhy signs differ.\n")
+
+
+def test_publish_a_vlm_replacement_table(tmp_path):
+    """A `--vlm-set` folder (Table 7): its table, the paper's beside it and each backend's run
+    are published, and the README lists it without adding Δs."""
+    mod = _module()
+    run = tmp_path / "runs" / "table7-aeqa184"
+    rows = []
+    for slug, priced, m in (("sim-strong", "gpt-4o", 0.5), ("sim-weak", "qwen3-vl-32b", 0.25)):
+        d = run / "vlm" / slug
+        d.mkdir(parents=True)
+        recs = [_eqa("ace", f"q{i}", m) for i in range(4)]
+        (d / "episodes.jsonl").write_text("".join(json.dumps(r) + "\n" for r in recs))
+        (d / "run.json").write_text(json.dumps({"provenance": {"argv": ["ablate", "x"]}}))
+        backend = ab.parse_vlm_set(f"sim:{slug.split('-')[1]}@{priced}")[0]
+        from acejax.perception.pricing import PriceTable
+        rows.append(ab.vlm_row(backend, f"simulated-{slug}", recs, "eqa", PriceTable(),
+                               config="ace"))
+    argv = ["ablate", "--suite", "aeqa-184", "--vlm-set", "sim:strong@gpt-4o,sim:weak@qwen3-vl-32b"]
+    (run / "table7.json").write_text(json.dumps({"rows": rows, "suite": "aeqa-184",
+                                                 "wall_s": 1200.0, "device": "cpu: test",
+                                                 "argv": argv}))
+    (run / "table7.md").write_text(ab.vlm_markdown(rows))
+    (run / "table7_paper.md").write_text(ab.vlm_paper_markdown(rows))
+    root = tmp_path / "paper"
+    dest = mod.publish(run, root)
+    assert (dest / "table7.json").is_file() and (dest / "table7_paper.md").is_file()
+    assert (dest / "vlm" / "sim-weak" / "run.json").is_file()
+    assert (dest / "vlm" / "sim-weak" / "episodes.jsonl.gz").is_file()
+    text = mod.readme(root)
+    assert f"`acejax {' '.join(argv)}`" in text and "20 min wall on cpu: test" in text
+    assert "| eqa | sim:weak | qwen3-vl-32b | 50.5 | 25.0 [" in text
+    assert "0 Δs" in text
