@@ -7,6 +7,8 @@
 #                                             # suite-cache entries into .gpucache/suites
 #   bash experiments/gpu_session.sh pack-deps # here, once: NumPy and SciPy for the GPU into .whl
 #   bash experiments/gpu_session.sh run       # there: carry .gpucache and .whl
+#   bash experiments/gpu_session.sh pack-warp # here, once; then `warp 0`, `warp 1`, `warp 2`
+#                                             # there, three calls carrying .wp0, .wp1, .wp2
 #
 # The GPU host builds a suite in minutes of single-threaded Python; the prepared entries
 # (gzipped, ~7 MB for both suites) let it start at once. Their key holds a digest of the
@@ -43,6 +45,33 @@ pack-deps)
     find "$tmp/tree" -type d -name tests -prune -exec rm -rf {} +
     tar -C "$tmp/tree" -cf - . | xz -6 > .whl/numpy-scipy-cp312.tar.xz
     rm -rf "$tmp"; ls -la .whl
+    ;;
+pack-warp)
+    # Warp for the GPU image, which lacks it: the wheel unpacked without its examples and tests,
+    # xz -9 (99 MB) and cut in three parts, .wp0-.wp2, one per call (a call carries 64 MiB)
+    tmp=$(mktemp -d); mkdir -p "$tmp/tree"
+    python -m pip download -q --no-deps --only-binary=:all: --python-version 3.12 \
+        --implementation cp --platform manylinux_2_28_x86_64 -d "$tmp" \
+        "warp-lang==$(python -c 'import warp; print(warp.__version__)')" || exit 1
+    (cd "$tmp/tree" && unzip -q "$tmp"/warp_lang-*.whl && rm -rf warp/examples warp/tests)
+    tar -C "$tmp/tree" -cf - . | xz -9 -T2 > "$tmp/warp.tar.xz"
+    (cd "$tmp" && split -n 3 -d warp.tar.xz part)
+    for i in 0 1 2; do rm -rf .wp$i; mkdir .wp$i; mv "$tmp/part0$i" .wp$i/; done
+    rm -rf "$tmp"; ls -la .wp0 .wp1 .wp2
+    ;;
+warp)
+    # three calls back to back on one warm machine (idle_release is short): `warp 0` and
+    # `warp 1` carry .wp0 / .wp1 and leave their part in /tmp; `warp 2` carries .wp2, joins
+    # and unpacks Warp and runs the render benchmark with it on CUDA (rows into $OUT).
+    part=${2:?usage: $0 warp 0|1|2}
+    mkdir -p /tmp/acejax-wp && cp .wp$part/part0$part /tmp/acejax-wp/ && ls -la /tmp/acejax-wp
+    [ "$part" = 2 ] || exit 0
+    site=/tmp/acejax-warp; mkdir -p $site
+    cat /tmp/acejax-wp/part00 /tmp/acejax-wp/part01 /tmp/acejax-wp/part02 | xz -d | tar -C $site -xf - || exit 1
+    export PYTHONPATH=$site:. PYTHONUNBUFFERED=1
+    python -c "import warp; warp.init(); print(warp.__version__, warp.get_cuda_devices())"
+    timeout "${WARP_TIMEOUT:-400}" python -m acejax.cli bench render --impl warp-mesh jax-box \
+        --batch 1 64 256 1024 --resolution 128 360 --out "$OUT/bench_render.json" 2>&1 | tail -25
     ;;
 run)
     export PYTHONUNBUFFERED=1 ACEJAX_SUITE_CACHE=$PWD/.gpucache/suites PYTHONPATH=.
@@ -91,5 +120,5 @@ run)
     du -sh "$OUT/t3" 2>/dev/null
     ;;
 *)
-    echo "usage: $0 prepare|pack-deps|run" >&2; exit 2 ;;
+    echo "usage: $0 prepare|pack-deps|pack-warp|warp N|run" >&2; exit 2 ;;
 esac
