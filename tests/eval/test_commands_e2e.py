@@ -152,7 +152,8 @@ def test_vlm_replacement_table(runs):
     root, _ = runs
     doc = json.loads((root / "vlm" / "table7.json").read_text())
     rows = doc["rows"]
-    assert doc["wall_s"] > 0 and doc["device"] and "--vlm-set" in doc["argv"]
+    # the invocation (here pytest's own argv, as for tables.json), its wall time and device
+    assert doc["wall_s"] > 0 and doc["device"].startswith("cpu") and isinstance(doc["argv"], list)
     assert [r["vlm"] for r in rows] == ["sim:strong", "sim:weak"]
     strong, weak = rows
     assert strong["priced_as"] == "gpt-4o" and strong["tokens_in"] > 0
