@@ -4,12 +4,11 @@
     python experiments/paper_readme.py          # rewrite README.md from what results/paper holds
 
 ``--publish DIR`` copies the small outputs of a finished ``acejax ablate`` folder (with or
-without ``--vlm-seeds``, or a ``--vlm-set`` Table 7) into ``results/paper/<name of DIR>/`` (``DIR=NAME``: into
-``results/paper/NAME/``, replacing what that folder held): tables (``*.md``, ``*.csv``,
-``*.png``), ``tables.json`` (``table7.json``), the summary, each seed's (backend's)
-``run.json`` and a gzip of its
-``episodes.jsonl`` when all of them together stay under 5 MB (``gunzip -k`` them to re-run
-``acejax analyze``). Then ``results/paper/README.md`` is rewritten: per table the command
+without ``--vlm-seeds``, or a ``--vlm-set`` Table 7) into ``results/paper/<name of DIR>/``
+(``DIR=NAME``: into ``results/paper/NAME/``, replacing what that folder held): tables
+(``*.md``, ``*.csv``, ``*.png``), ``tables.json`` (``table7.json``), the summary, each seed's
+(backend's) ``run.json`` and a gzip of its ``episodes.jsonl`` when all of them together stay
+under 5 MB (``gunzip -k`` them to re-run ``acejax analyze``). Then ``results/paper/README.md`` is rewritten: per table the command
 that made it, suite, simulator seeds, wall time and device, the table itself and our Δs beside
 the paper's; and one table of every Δ of every published table with the counts of agreeing
 signs and of our CIs that exclude 0. Why a sign disagrees is for a person to write from the
