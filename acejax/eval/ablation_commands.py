@@ -197,21 +197,26 @@ def main(args) -> int:
             if text:
                 _write(out / f"table{n}_{task}_paper.md", text)
                 sys.stdout.write(text + "\n")
-    from acejax.render.bench import device_label
-    wall = time.time() - t0
-    if s["resume"] and (out / "tables.json").is_file():  # the earlier invocations' time too
-        import json
-        try:
-            wall += float(json.loads((out / "tables.json").read_text()).get("wall_s", 0.0))
-        except (ValueError, OSError):
-            pass
-    # the invocation that built these tables (a --resume flag aside, what remakes them)
-    argv = [a for a in sys.argv[1:] if a != "--resume"]
     write_json(out / "tables.json", {"tables": built, "seeds": seeds or [s["vlm_seed"]],
-                                     "suite": s["suite"], "wall_s": round(wall, 1),
-                                     "device": device_label(), "argv": argv})
+                                     "suite": s["suite"],
+                                     **_provenance(out / "tables.json", s["resume"], t0)})
     sys.stdout.write(f"{len(records)} episodes in {time.time() - t0:.0f} s; results in {out}\n")
     return report_validity("acejax ablate", out, summary_rows, rate)
+
+
+def _provenance(doc: Path, resume: bool, t0: float) -> dict:
+    """Wall time (a resumed table adds the earlier invocations' time from ``doc``), device
+    and the invocation that remakes the table (its arguments without ``--resume``)."""
+    import json
+    from acejax.render.bench import device_label
+    wall = time.time() - t0
+    if resume and doc.is_file():
+        try:
+            wall += float(json.loads(doc.read_text()).get("wall_s", 0.0))
+        except (ValueError, OSError):
+            pass
+    return {"wall_s": round(wall, 1), "device": device_label(),
+            "argv": [a for a in sys.argv[1:] if a != "--resume"]}
 
 
 def _plot_table(t: dict, path: Path) -> None:
@@ -238,17 +243,8 @@ def _vlm_table(s, suite, backends, methods, tasks, out: Path, t0: float) -> int:
             for m in methods:
                 recs = [r for r in records if r["config"] == m]
                 rows.append(ab.vlm_row(b, model, recs, task, prices, config=m))
-    from acejax.render.bench import device_label
-    wall = time.time() - t0
-    if s["resume"] and (out / "table7.json").is_file():  # the earlier invocations' time too
-        import json
-        try:
-            wall += float(json.loads((out / "table7.json").read_text()).get("wall_s", 0.0))
-        except (ValueError, OSError):
-            pass
-    argv = [a for a in sys.argv[1:] if a != "--resume"]
-    write_json(out / "table7.json", {"rows": rows, "suite": s["suite"], "wall_s": round(wall, 1),
-                                     "device": device_label(), "argv": argv})
+    write_json(out / "table7.json", {"rows": rows, "suite": s["suite"],
+                                     **_provenance(out / "table7.json", s["resume"], t0)})
     from acejax.run.sweep_commands import write_text
     write_text(out / "table7.md", ab.vlm_markdown(rows))
     write_text(out / "table7.csv", ab.vlm_csv(rows))
