@@ -88,6 +88,7 @@ run)
     if [ -d $deps/numpy ] && PYTHONPATH=$deps python -c "import numpy, scipy.ndimage, jax.numpy"; then
         export PYTHONPATH=$deps:.
     fi
+    python -c "import numpy, scipy, jax; print(numpy.__version__, scipy.__version__, jax.__version__, jax.devices())"
     t0=$(date +%s)
     if [ "${BENCH_TIMEOUT:-150}" -gt 0 ]; then
         timeout "$BENCH_TIMEOUT" python -m acejax.cli bench run --batch 256 --budget 20 \
