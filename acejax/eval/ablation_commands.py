@@ -169,8 +169,10 @@ def main(args) -> int:
         by_seed = {}
         for sd in seeds:
             sys.stderr.write(f"acejax ablate: simulator seed {sd} ({out / f'seed-{sd}'})\n")
-            by_seed[sd] = _run({**s, "vlm_seed": sd}, suite, methods, out / f"seed-{sd}",
-                               s["vlm"], s["model"])
+            sub = out / f"seed-{sd}"
+            # A resumed run may have stopped before it reached this seed: the seed starts fresh.
+            by_seed[sd] = _run({**s, "vlm_seed": sd}, suite, methods, sub, s["vlm"], s["model"],
+                               resume=s["resume"] and (sub / "run.json").exists())
         records = ab.pool_seeds(by_seed)
     rate = float(s["vlm_max_fallback_rate"])
     summary_rows = write_summary(out, records, rate)

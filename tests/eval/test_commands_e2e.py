@@ -129,8 +129,13 @@ def test_ablation_pools_simulator_seeds_and_compares_with_the_paper(runs, tmp_pa
     runs  # after the module's runs: the program is compiled
     out = tmp_path / "seeds"
     argv = COMMON + ["--table", "4", "--rows", "ace,no-hlp", "--episodes", "2", "--budget", "2",
-                     "--vlm-seeds", "3,4", "--out", str(out)]
-    assert ablation_commands.main(_args(ablation_commands, argv)) == 0
+                     "--out", str(out)]
+    assert ablation_commands.main(_args(ablation_commands, argv + ["--vlm-seeds", "3"])) == 0
+    first = (out / "seed-3" / "episodes.jsonl").read_text()
+    # a resume that names a seed the run has not reached yet starts that seed
+    assert ablation_commands.main(_args(ablation_commands,
+                                        argv + ["--vlm-seeds", "3,4", "--resume"])) == 0
+    assert (out / "seed-3" / "episodes.jsonl").read_text() == first  # nothing re-run
     per_seed = {sd: read_records(out / f"seed-{sd}" / "episodes.jsonl") for sd in (3, 4)}
     assert all(len(r) == 4 for r in per_seed.values())  # 2 questions x 2 rows per seed
     assert json.loads((out / "seed-4" / "run.json").read_text())["vlm_seed"] == 4
