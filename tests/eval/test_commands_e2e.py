@@ -235,3 +235,45 @@ def test_resume_attributes_every_request_once(runs, tmp_path):
     key = lambda recs: {r["job_id"]: r for r in recs}
     assert key(resumed) == key(whole)
     assert all(r["vlm_sources"] for r in whole)
+
+
+def _seed_script():
+    import importlib.util
+    from pathlib import Path
+    path = Path(__file__).resolve().parents[2] / "experiments" / "seed_ablate_folder.py"
+    spec = importlib.util.spec_from_file_location("seed_ablate_folder", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_a_seeded_ablate_folder_runs_only_the_rows_no_source_holds(runs, tmp_path):
+    root, _ = runs
+    src = root / "ablate"  # rows ace, no-dp, no-ahs, no-vfr, no-hlp of Table 4
+    out = tmp_path / "seeded"
+    seed = _seed_script()
+    counts = seed.seed(out, 4, [src], set(), ["dp", "ace", "no-hlp"])
+    assert counts == {"dp": 0, "ace": 2, "no-hlp": 2}
+    with pytest.raises(SystemExit, match="already holds a run"):
+        seed.seed(out, 4, [src], set(), ["ace"])
+    argv = COMMON + ["--table", "4", "--rows", "dp,ace,no-hlp", "--episodes", "2", "--budget",
+                     "3", "--out", str(out), "--resume"]
+    assert ablation_commands.main(_args(ablation_commands, argv)) == 0
+    strip = lambda r: {k: v for k, v in r.items() if k != "config_index"}
+    before = {r["job_id"]: strip(r) for r in read_records(src / "episodes.jsonl")}
+    after = read_records(out / "episodes.jsonl")
+    assert sorted(r["config"] for r in after) == ["ace", "ace", "dp", "dp", "no-hlp", "no-hlp"]
+    for r in after:  # the sources' records kept; their indices those of this run's methods
+        assert r["config_index"] == ["dp", "ace", "no-hlp"].index(r["config"])
+        if r["config"] != "dp":
+            assert strip(r) == before[r["job_id"]]
+    t = json.loads((out / "tables.json").read_text())["tables"][0]
+    assert [r["method"] for r in t["rows"]] == ["dp", "ace", "no-hlp"]
+    # sources must agree on the settings their records depend on
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "run.json").write_text(json.dumps({**json.loads((src / "run.json").read_text()),
+                                                "budget": 5}))
+    (other / "episodes.jsonl").write_text("")
+    with pytest.raises(SystemExit, match="other settings"):
+        seed.seed(tmp_path / "x", 4, [src, other], set(), ["ace"])
