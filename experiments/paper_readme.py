@@ -87,6 +87,21 @@ def _command(folder: Path) -> str:
     return "(not recorded)"
 
 
+def _seeded(folder: Path) -> str:
+    """Where a table's rows came from when its folder was seeded with earlier runs' records
+    (experiments/seed_ablate_folder.py): those runs' time is not in the table's wall time."""
+    parts = []
+    for sd in _seed_dirs(folder):
+        if not (sd / "run.json").is_file():
+            continue
+        prov = json.loads((sd / "run.json").read_text()).get("provenance", {})
+        for src in prov.get("first", prov).get("seeded_from", []):
+            if src.get("configs"):
+                parts.append(f"{', '.join(src['configs'])} from `{Path(src['folder']).name}`")
+    return (f" (this folder's own invocations; rows taken from earlier runs of the same jobs: "
+            f"{'; '.join(dict.fromkeys(parts))})") if parts else ""
+
+
 def _section(folder: Path) -> tuple[list[str], list[tuple[dict, dict]]]:
     if not (folder / "tables.json").is_file():  # Table 7: its table and the paper's beside
         doc = json.loads((folder / "table7.json").read_text())
@@ -102,7 +117,8 @@ def _section(folder: Path) -> tuple[list[str], list[tuple[dict, dict]]]:
     lines = [f"## {folder.name}", "",
              f"- Command: `{_command(folder)}`",
              f"- Suite `{doc.get('suite')}`, simulator seeds {doc.get('seeds')}; "
-             f"{doc.get('wall_s', 0) / 60:.0f} min wall on {doc.get('device', 'unknown')}.", ""]
+             f"{doc.get('wall_s', 0) / 60:.0f} min wall on {doc.get('device', 'unknown')}"
+             f"{_seeded(folder)}.", ""]
     pairs = []
     for t in doc["tables"]:
         lines += [table_markdown(t)]

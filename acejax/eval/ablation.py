@@ -387,7 +387,8 @@ def table_markdown(t: dict) -> str:
     head.append("fallbacks")
     how = t.get("delta_rule", TABLES[t["table"]].delta_rule)
     pooled = (f" Units of {len(seeds)} simulator seeds pooled (a unit is a seed's episode; Δ "
-              "pairs rows within a seed)." if seeds else "")
+              "pairs rows within a seed)." if len(seeds) > 1 else
+              f" Simulator seed {seeds[0]}." if seeds else "")
     lines = [f"**Table {t['table']}** ({t['task']}): {t['title']}. Δ: {how}, percentage points; "
              "CIs: 95% bootstrap over units (Δ: paired over shared units); p: two-sided "
              f"Wilcoxon signed-rank over the shared units.{pooled}", "",

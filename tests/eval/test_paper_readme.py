@@ -76,6 +76,13 @@ def test_publish_and_readme(tmp_path):
     doc["argv"] = ["ablate", "--suite", "aeqa-41", "--table", "1", "--vlm-seeds", "0,1"]
     (dest / "tables.json").write_text(json.dumps(doc))
     assert "`acejax ablate --suite aeqa-41 --table 1 --vlm-seeds 0,1`" in mod.readme(root)
+    # a folder seeded with earlier runs' records (seed_ablate_folder.py) says which rows
+    prov = {"argv": ["ablate"], "first": {"command": "seed_ablate_folder", "seeded_from": [
+        {"folder": "/x/runs/table3-goat278", "configs": ["ace"]},
+        {"folder": "/x/runs/unused", "configs": []}]}}
+    (dest / "seed-0" / "run.json").write_text(json.dumps({"provenance": prov}))
+    assert ("10 min wall on cpu: test (2 cores) (this folder's own invocations; rows taken from "
+            "earlier runs of the same jobs: ace from `table3-goat278`).") in mod.readme(root)
 
 
 def test_readme_keeps_the_notes_below_its_marker(tmp_path, monkeypatch):
