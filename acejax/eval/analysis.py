@@ -463,7 +463,9 @@ def mechanism_counts(records: list[dict], w_prog: float = 0.30) -> dict:
     13's counters): ``vfr_rejected_argmax``: decisions whose argmax of U_base - P_hist over
     the valid frontiers, rejection ignored, was rejected by Eq. 24 (VFR moved the choice);
     ``hlp_changed``: decisions whose argmax of U_base over the frontiers not rejected differs
-    from the chosen one, argmax of U = U_base - P_hist (Eq. 31: the penalty moved it).
+    from the chosen one, argmax of U = U_base - P_hist (Eq. 31: the penalty moved it), counted
+    only where the penalty was in force (``prog_active``): elsewhere a choice off that argmax is
+    not HLP's (Baseline-1's VLM picks its frontier itself).
     ``w_prog``: the penalty weight (the paper's 0.30), which records do not carry."""
     n = vfr = hlp = active = 0
     for r in records:
@@ -480,7 +482,7 @@ def mechanism_counts(records: list[dict], w_prog: float = 0.30) -> dict:
             n += 1
             active += bool(d.get("prog_active"))
             vfr += bool(rej[int(np.argmax(ub - pen))])
-            if not rej.all():
+            if d.get("prog_active") and not rej.all():
                 hlp += int(np.argmax(np.where(rej, -np.inf, ub))) != pos
     return {"decisions": n, "vfr_rejected_argmax": vfr, "hlp_changed": hlp,
             "hlp_active": active}

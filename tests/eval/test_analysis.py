@@ -286,5 +286,8 @@ def test_mechanism_counts_by_hand():
              "p_prog": [1.0, 0.0], "prog_active": True, "u": [0.6, 0.8]}
     d_none = {"frontiers": [3], "chosen": 3, "u_base": [0.4], "rejected": [False],
               "p_prog": [0.0], "prog_active": True, "u": [0.4]}
-    m = mechanism_counts([{"decisions": [d_vfr, d_hlp]}, {"decisions": [d_none]}])
-    assert m == {"decisions": 3, "vfr_rejected_argmax": 1, "hlp_changed": 1, "hlp_active": 2}
+    # Baseline-1: the VLM's pick, off the argmax of U_base, with no penalty in force
+    d_pick = {"frontiers": [0, 1], "chosen": 1, "u_base": [0.9, 0.5], "rejected": [False, False],
+              "p_prog": [0.0, 0.0], "prog_active": False, "u": [0.0, 1.0]}
+    m = mechanism_counts([{"decisions": [d_vfr, d_hlp]}, {"decisions": [d_none, d_pick]}])
+    assert m == {"decisions": 4, "vfr_rejected_argmax": 1, "hlp_changed": 1, "hlp_active": 2}
