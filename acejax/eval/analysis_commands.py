@@ -229,17 +229,17 @@ def report_markdown(per: dict, pairs: dict, comps: dict, p, figs: dict) -> str:
         m = r["mechanisms"]
         L.append(f"| {g} | {m['decisions']} | {m['vfr_rejected_argmax']} | {m['hlp_changed']} | "
                  f"{m['hlp_active']} |")
-    L += ["", "## Steps to answer and answer score (Fig. 4)", ""]
-    L.append("| configuration | questions | mean steps | mean score | steps by score 1/2/3/4/5 "
-             "(mean, n) |")
-    L.append("|" + " --- |" * 5)
-    for g, r in per.items():
-        ss = r["steps_scores"]
-        if not ss["n"]:
-            continue
-        by = " / ".join(f"{v['mean']:.1f} ({v['n']})" if v["n"] else "-- (0)"
-                        for v in ss["by_score"].values())
-        L.append(f"| {g} | {ss['n']} | {ss['mean_steps']:.2f} | {ss['mean_score']:.2f} | {by} |")
+    answered = {g: r["steps_scores"] for g, r in per.items() if r["steps_scores"]["n"]}
+    if answered:  # questions only: a goal-task run has no answers to score
+        L += ["", "## Steps to answer and answer score (Fig. 4)", ""]
+        L.append("| configuration | questions | mean steps | mean score | steps by score "
+                 "1/2/3/4/5 (mean, n) |")
+        L.append("|" + " --- |" * 5)
+        for g, ss in answered.items():
+            by = " / ".join(f"{v['mean']:.1f} ({v['n']})" if v["n"] else "-- (0)"
+                            for v in ss["by_score"].values())
+            L.append(f"| {g} | {ss['n']} | {ss['mean_steps']:.2f} | {ss['mean_score']:.2f} | "
+                     f"{by} |")
     if "dp" in pairs:
         L.append(f"\nCompared: {pairs['dp'][0]} vs {pairs['dp'][1]} (with/without DP).")
     L += ["", "## Evidence funnels (§VI-A.2)", ""]

@@ -264,6 +264,11 @@ def test_evp_recovery_report_names_both_configurations():
     assert "subtasks where other:no-dp came within 1 m" in md
     assert "| other:no-dp | 3 | 1 | 33.3 | 16.7 | -- |" in md
     assert "| run:ace | 3 | 2 | 66.7 | 40.0 | 2 (2) |" in md
+    assert "| run:ace | 1 | 4.00 | 3.00 |" in md  # the answered question's steps and score
+    # a goal-task run has no answers: no empty Fig. 4 table
+    nav = {**g, "steps_scores": {**g["steps_scores"], "n": 0}}
+    md = report_markdown({"run:ace": nav}, {}, {}, an.AnalysisParams(), {})
+    assert "Steps to answer" not in md
 
 
 def test_analyze_group_summarises_every_analysis():

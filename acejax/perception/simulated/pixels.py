@@ -5,9 +5,13 @@ The simulated VLM reads an image through these statistics alone
 image was rendered, for every image of a round in one call per image shape, and only the
 per-instance tables cross to the host (about 80 kB an image instead of its 1 MB of buffers).
 
-Every statistic is an integer, so the result is the same on any device, batch size or
-summation order: sums of rounded values (depth in centimetres, facing in 1/1024) are exact,
-and the comparisons of floats (a depth step, open space) are single IEEE operations. Per
+Every statistic is an integer, so summation order does not matter: sums of rounded values
+(depth in centimetres, facing in 1/1024) are exact, and the comparisons of floats (a depth
+step, open space) are single IEEE operations. One term is not bit-stable across programs:
+the facing |cos| is a chain of products and sums that XLA may contract into fused
+multiply-adds differently in another program or on another device, which moves
+round(1024 |cos|) by one unit in ~0.1 % of pixels (measured on the CPU against a
+component-wise form); ``facing_q`` can differ by that much between a CPU and a GPU run. Per
 image, with ``n_ids`` id slots (every instance id of the scenes is below it):
 
 ==============  ==========================================================================
