@@ -277,3 +277,13 @@ def test_a_seeded_ablate_folder_runs_only_the_rows_no_source_holds(runs, tmp_pat
     (other / "episodes.jsonl").write_text("")
     with pytest.raises(SystemExit, match="other settings"):
         seed.seed(tmp_path / "x", 4, [src, other], set(), ["ace"])
+    # records of another simulator version only where the caller vouches for them
+    run = json.loads((src / "run.json").read_text())
+    run["provenance"] = {"vlm_backend": {"version": -1}}
+    old = tmp_path / "old"
+    old.mkdir()
+    (old / "run.json").write_text(json.dumps(run))
+    (old / "episodes.jsonl").write_text((src / "episodes.jsonl").read_text())
+    with pytest.raises(SystemExit, match="version"):
+        seed.seed(tmp_path / "y", 4, [old], set(), ["ace"])
+    assert seed.seed(tmp_path / "z", 4, [old], {-1}, ["ace"]) == {"ace": 2}
