@@ -14,7 +14,7 @@ are the ones a fresh ``acejax ablate`` would write: a record depends on its job 
 settings, not on the other jobs of its batch (tests/run: sharded runs equal one process,
 ``ablate`` equals ``run``), except for its VLM cache-hit counts, which depend on what the
 other jobs had asked before. A source run by older code keeps that code's token counts where
-prompt wording changed since (session 10 checked ACE on ovon: decisions and outcomes equal).
+prompt wording changed since (NOTES.md, #17: ACE on ovon kept every decision and outcome).
 
 Refused: sources whose settings differ from each other (suite, batch, budgets, resolution,
 VLM, seed, episodes: give ``acejax ablate`` the same ones) or whose simulated VLM is another version than this code's, unless
