@@ -32,6 +32,7 @@ from pathlib import Path
 from acejax.eval.ablation import methods_for
 from acejax.perception.simulated.backend import SIM_VERSION
 from acejax.run.manifest import PROVENANCE, RUN_JSON
+from acejax.run.records import RecordFileError, read_run_records
 
 # what `acejax ablate` compares on --resume (acejax.run.experiment.manifest_of), but methods
 SETTINGS = ("suite", "vlm", "model", "base_url", "batch", "episodes", "vlm_seed", "budget",
@@ -53,7 +54,10 @@ def _records(src: Path) -> list[dict]:
     if not path.is_file():
         raise SystemExit(f"{src}: no episodes.jsonl (a sharded run's merged records are written "
                          "when it finishes)")
-    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    try:
+        return read_run_records(path)
+    except RecordFileError as e:
+        raise SystemExit(str(e)) from None
 
 
 def seed(out: Path, table: int, sources: list[Path], accept: set[int],
