@@ -98,14 +98,15 @@ run)
     # TABLE picks the table (main: paper Table 3; 5, 6: the ablations), ROWS a subset of its
     # configurations (e.g. ace,no-dp for the EVP recovery analysis), SEEDS the simulator
     # seeds (e.g. 1,2), BATCH the slots per shard process (64 to pool with the CPU's seed-0
-    # folders, which ran at B = 64: a resume keeps a run's B). The run folder lives outside $OUT, so a next call on the still-warm
-    # machine resumes it (its checkpoints are far over what a call may bring back); $OUT
-    # gets its small outputs.
+    # folders, which ran at B = 64: a resume keeps a run's B). The run folder lives outside
+    # $OUT, so a next call on the still-warm machine resumes it (its checkpoints are far over
+    # what a call may bring back); $OUT gets its small outputs.
     RUN=${RUN_DIR:-/tmp/acejax-gpu/t3}
     resume=(); [ -n "$(ls -A "$RUN" 2> /dev/null)" ] && resume=(--resume)
     setsid python -m acejax.cli ablate --suite "${SUITE:-goat-278}" --table "${TABLE:-main}" \
-        ${ROWS:+--rows "$ROWS"} ${SEEDS:+--vlm-seeds "$SEEDS"} --batch "${BATCH:-32}" --ray processes \
-        --shards 8 --no-progress --out "$RUN" "${resume[@]}" > "$OUT/t3.log" 2>&1 &
+        ${ROWS:+--rows "$ROWS"} ${SEEDS:+--vlm-seeds "$SEEDS"} --batch "${BATCH:-32}" \
+        --ray processes --shards 8 --no-progress --out "$RUN" "${resume[@]}" \
+        > "$OUT/t3.log" 2>&1 &
     pid=$!
     # a time limit for the whole process group: the shard processes go with their parent
     ( sleep "${T3_TIMEOUT:-390}"; kill -TERM -- -$pid; sleep 15; kill -KILL -- -$pid ) \

@@ -17,9 +17,9 @@ other jobs had asked before. A source run by older code keeps that code's token 
 prompt wording changed since (NOTES.md, #17: ACE on ovon kept every decision and outcome).
 
 Refused: sources whose settings differ from each other (suite, batch, budgets, resolution,
-VLM, seed, episodes: give ``acejax ablate`` the same ones) or whose simulated VLM is another version than this code's, unless
-``--accept-version V`` names it (for rows that version change did not touch; say which in the
-table's notes), and a job found in two sources.
+VLM, seed, episodes: give ``acejax ablate`` the same ones) or whose simulated VLM is another
+version than this code's, unless ``--accept-version V`` names it (for rows that version change
+did not touch; say which in the table's notes), and a job found in two sources.
 """
 
 from __future__ import annotations
