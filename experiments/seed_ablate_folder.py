@@ -31,12 +31,12 @@ from pathlib import Path
 
 from acejax.eval.ablation import methods_for
 from acejax.perception.simulated.backend import SIM_VERSION
+from acejax.run.experiment import JUDGE_KEYS, MANIFEST_KEYS
 from acejax.run.manifest import PROVENANCE, RUN_JSON
 from acejax.run.records import RecordFileError, read_run_records
 
-# what `acejax ablate` compares on --resume (acejax.run.experiment.manifest_of), but methods
-SETTINGS = ("suite", "vlm", "model", "base_url", "batch", "episodes", "vlm_seed", "budget",
-            "resolution", "budget_eqa", "budget_goal", "judge_model", "judge_base_url")
+# what `acejax ablate` compares on --resume (manifest_of, plus the budgets it adds), but methods
+SETTINGS = MANIFEST_KEYS + ("budget_eqa", "budget_goal") + JUDGE_KEYS
 
 
 def _versions(prov: dict) -> set:

@@ -177,13 +177,17 @@ def run_settings(settings: dict, suite=None):
     return rs
 
 
+# The settings a run's results depend on (OUT/run.json; a resume must match them), and the
+# judge's, which enter only where one was named, so manifests written before them still match.
+MANIFEST_KEYS = ("suite", "vlm", "model", "base_url", "batch", "episodes", "vlm_seed", "budget",
+                 "resolution")
+JUDGE_KEYS = ("judge_model", "judge_base_url")
+
+
 def manifest_of(settings: dict, **extra) -> dict:
     """What a run's results depend on (stored in OUT/run.json; a resume must match it)."""
-    keys = ("suite", "vlm", "model", "base_url", "batch", "episodes", "vlm_seed", "budget",
-            "resolution")
-    # The judge enters only where one was named, so manifests written before it still match.
-    judge = {k: settings[k] for k in ("judge_model", "judge_base_url") if settings.get(k)}
-    return {**{k: settings[k] for k in keys}, **judge, **extra}
+    judge = {k: settings[k] for k in JUDGE_KEYS if settings.get(k)}
+    return {**{k: settings[k] for k in MANIFEST_KEYS}, **judge, **extra}
 
 
 def policy_of(settings: dict) -> dict:

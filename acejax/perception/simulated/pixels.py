@@ -11,7 +11,8 @@ step, open space) are single IEEE operations. One term is not bit-stable across 
 the facing |cos| is a chain of products and sums that XLA may contract into fused
 multiply-adds differently in another program or on another device, which moves
 round(1024 |cos|) by one unit in ~0.1 % of pixels (measured on the CPU against a
-component-wise form); ``facing_q`` can differ by that much between a CPU and a GPU run. Per
+component-wise form); ``facing_q`` may differ by that much between a CPU and a GPU run
+(not measured on a GPU). Per
 image, with ``n_ids`` id slots (every instance id of the scenes is below it):
 
 ==============  ==========================================================================
