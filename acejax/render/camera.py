@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 
 import jax.numpy as jnp
+import numpy as np
 
 from acejax.config import CameraConfig
 
@@ -53,9 +54,24 @@ def camera_pose(xy: jnp.ndarray, yaw: jnp.ndarray, height_m: float, tilt_deg: fl
 
 
 def panorama_yaws(yaw: jnp.ndarray, views: int) -> jnp.ndarray:
-    """Yaws [..., V] of the panoramic capture: ``views`` directions evenly spaced from ``yaw``."""
-    offsets = jnp.arange(views, dtype=jnp.float32) * (2.0 * math.pi / views)
-    return jnp.asarray(yaw, jnp.float32)[..., None] + offsets
+    """Yaws [..., V] of the panoramic capture: ``views`` directions evenly spaced from ``yaw``,
+    yaw + k·(2π/V) rounded once, as a fused multiply-add gives it.
+
+    Written as ``yaw + k * c`` in the graph, XLA contracts it into an FMA in some programs and
+    rounds the product first in others (it moved view 3 of 4 by an ulp between the 1- and
+    2-device programs of tests/run/sharded_check.py). Here the exact product k·c_f32 is split
+    on the host into hi + lo (both exact in f32) and added with an error-free two-sum, which
+    has no product to contract: the same bits in every program, and those of the FMA that the
+    batched programs computed (the published records)."""
+    c = np.float32(2.0 * math.pi / views)
+    exact = np.arange(views, dtype=np.float64) * np.float64(c)  # k·c_f32, exact in f64
+    hi = exact.astype(np.float32)
+    lo = (exact - hi.astype(np.float64)).astype(np.float32)  # a few bits: exact
+    yaw = jnp.asarray(yaw, jnp.float32)[..., None]
+    s = yaw + hi
+    b = s - yaw  # TwoSum (Knuth): s + t == yaw + hi exactly
+    t = (yaw - (s - b)) + (hi - b)
+    return s + (t + lo)
 
 
 def pixel_rays(K: jnp.ndarray, width: int, height: int) -> jnp.ndarray:

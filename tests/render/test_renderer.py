@@ -1,5 +1,7 @@
 import math
+from fractions import Fraction
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -28,6 +30,32 @@ def test_panorama_poses_spread_yaws_from_the_agent_yaw():
             np.testing.assert_allclose(T[b, v, :3, 3], [*POSES[b, :2], CAM.height_m], atol=1e-6)
     yaw0 = np.asarray(panorama_poses(jnp.asarray(POSES[:2, :2]), CAM))[:, 0, :3, 2]
     np.testing.assert_allclose(yaw0[:, 1], 0.0, atol=1e-7)  # [B, 2] poses face +x
+
+
+def _round_f32(x: Fraction) -> np.float32:
+    """The float32 nearest the rational x (ties to even)."""
+    f = np.float32(float(x))
+    near = [np.nextafter(f, np.float32(-np.inf)), f, np.nextafter(f, np.float32(np.inf))]
+    return min(near, key=lambda v: (abs(Fraction(float(v)) - x), int(v.view(np.uint32)) & 1))
+
+
+@pytest.mark.parametrize("views", [4, 6])
+def test_panorama_yaws_round_once_the_same_in_every_program(views):
+    """yaw + k·c (c = 2π/V in f32) rounded once, as an FMA gives it, and the same bits whether
+    the yaws are computed alone, at another batch size or fused into a larger program (where
+    XLA could otherwise contract k·c + yaw into an FMA or not)."""
+    yaw = np.random.default_rng(3).uniform(-np.pi, np.pi, 300).astype(np.float32)
+    c = Fraction(float(np.float32(2 * math.pi / views)))
+    want = np.array([[_round_f32(Fraction(float(y)) + k * c) for k in range(views)]
+                     for y in yaw], np.float32)
+    alone = np.asarray(jax.jit(lambda y: camera.panorama_yaws(y, views))(yaw))
+    one = np.stack([np.asarray(jax.jit(lambda y: camera.panorama_yaws(y, views))(yaw[i:i + 1]))[0]
+                    for i in range(5)])
+    fused = jax.jit(lambda y: jnp.cos(camera.panorama_yaws(y * 1.0, views)) * 0.0
+                    + camera.panorama_yaws(y, views))
+    np.testing.assert_array_equal(alone, want)
+    np.testing.assert_array_equal(one, want[:5])
+    np.testing.assert_array_equal(np.asarray(fused(yaw)), want)
 
 
 def test_render_panorama_is_the_renderer_at_the_panorama_poses():
