@@ -104,7 +104,7 @@ from acejax.perception.simulated.noise import (SimPreset, could_be_taken_for,
 from acejax.perception.simulated.pixels import image_statistics
 from acejax.perception.simulated.seeing import (FAR_DEPTH_M, Percept, PlaceReading,
                                                 SceneTable, VisibleInstances, from_statistics,
-                                                perceive, perceive_place, point_jitter,
+                                                perceive_many, perceive_place, point_jitter,
                                                 room_of_views, source_key, statistics_ids,
                                                 visible_instances)
 from acejax.tasks.eqa import ELECTRIC, USES
@@ -347,9 +347,10 @@ class SimulatedVLM(Backend):
         keys = [parse_key(im.render_key).encode() for im in images if im.render_key]
         todo = list(dict.fromkeys(k for k in keys if k not in self._seen))
         if todo:
-            for k, vis in zip(todo, self._statistics(todo)):
-                scene = vis.scene
-                pcs = perceive(vis, self._table(scene), self.preset, self.seed)
+            views = self._statistics(todo)
+            percepts = perceive_many(views, [self._table(v.scene) for v in views], self.preset,
+                                     self.seed)
+            for k, vis, pcs in zip(todo, views, percepts):
                 place = perceive_place(vis, pcs, self.preset, self.seed)
                 scale = perceived_depth_scale(self.preset, self.seed, vis.source_key)
                 self._remember(k, Seen(vis, tuple(pcs), place, scale))

@@ -338,15 +338,19 @@ def stable_hasher(*parts, base=None):
     (a state from this function, left as it was): draws that share leading parts hash them
     once."""
     h = hashlib.sha256() if base is None else base.copy()
-    for p in parts:
-        if isinstance(p, bytes):
-            b = p
-        elif isinstance(p, float):
-            b = struct.pack("<d", p)
-        else:
-            b = str(p).encode()
-        h.update(len(b).to_bytes(4, "little") + b)
+    h.update(b"".join(map(_encoded, parts)))  # one update: the same digest as one per part
     return h
+
+
+def _encoded(p) -> bytes:
+    """A part as stable_hasher hashes it: its length (4 bytes) and bytes."""
+    if isinstance(p, bytes):
+        b = p
+    elif isinstance(p, float):
+        b = struct.pack("<d", p)
+    else:
+        b = str(p).encode()
+    return len(b).to_bytes(4, "little") + b
 
 
 def stable_hash(*parts, base=None) -> bytes:
@@ -354,9 +358,101 @@ def stable_hash(*parts, base=None) -> bytes:
     return stable_hasher(*parts, base=base).digest()
 
 
+def seed_for(*parts, base=None) -> bytes:
+    """The 16 bytes of :func:`stable_hash` that seed :func:`rng_for`'s Generator."""
+    return stable_hash(*parts, base=base)[:16]
+
+
 def rng_for(*parts, base=None) -> np.random.Generator:
     """A numpy Generator seeded by :func:`stable_hash` of ``parts``."""
-    return np.random.default_rng(int.from_bytes(stable_hash(*parts, base=base)[:16], "little"))
+    return np.random.default_rng(int.from_bytes(seed_for(*parts, base=base), "little"))
+
+
+# NumPy's seeding of default_rng(int) (SeedSequence: hash mixing of the int's 32-bit words into
+# a pool of 4, then 8 output words) and PCG64 (a 128-bit LCG with XSL-RR output), as integer
+# array code over many seeds: ``uniform_streams`` gives what ``rng_for(...).random(n)`` gives,
+# bit for bit, without building a Generator per seed (~20 µs each).
+_U32 = np.uint64(0xFFFFFFFF)
+_PCG_MULT = 0x2360ED051FC65DA44385DF649FCCF645  # PCG's default 128-bit multiplier
+
+
+def _hash_constants(init: int, mult: int, n: int) -> list[np.uint64]:
+    """SeedSequence's hash constant before each of n+1 successive uses (init, init·mult, ...)."""
+    out, h = [], init
+    for _ in range(n + 1):
+        out.append(np.uint64(h))
+        h = (h * mult) & 0xFFFFFFFF
+    return out
+
+
+_POOL_CONSTS = _hash_constants(0x43B0D7E5, 0x931E8875, 16)  # 4 + 12 hashmix calls
+_STATE_CONSTS = _hash_constants(0x8B51F9DD, 0x58F38DED, 8)  # 8 output words
+_MULT_LIMBS = [np.uint64((_PCG_MULT >> (32 * k)) & 0xFFFFFFFF) for k in range(4)]
+
+
+def _hashmix(v, k: int):
+    v = ((v ^ _POOL_CONSTS[k]) * _POOL_CONSTS[k + 1]) & _U32
+    return v ^ (v >> np.uint64(16))
+
+
+def _mix(x, y):
+    r = (np.uint64(0xCA01F9DD) * x - np.uint64(0x4973F715) * y) & _U32
+    return r ^ (r >> np.uint64(16))
+
+
+def _lcg_step(st: list, inc: list) -> list:
+    """st · mult + inc mod 2¹²⁸, on 4 little-endian 32-bit limbs (uint64 arrays)."""
+    acc = [inc[k].copy() for k in range(4)]
+    for i in range(4):
+        for j in range(4 - i):
+            p = st[i] * _MULT_LIMBS[j]  # < 2⁶⁴: exact
+            acc[i + j] += p & _U32
+            if i + j < 3:
+                acc[i + j + 1] += p >> np.uint64(32)
+    out, carry = [], np.uint64(0)
+    for k in range(4):
+        a = acc[k] + carry
+        out.append(a & _U32)
+        carry = a >> np.uint64(32)
+    return out
+
+
+def uniform_streams(seeds, n: int) -> np.ndarray:
+    """[len(seeds), n] float64: row k is ``np.random.default_rng(int.from_bytes(seeds[k],
+    "little")).random(n)`` (seeds: 16-byte strings, e.g. :func:`seed_for`'s), bit for bit."""
+    w = np.frombuffer(b"".join(seeds), dtype="<u4").reshape(-1, 4).astype(np.uint64)
+    # SeedSequence's pool: the 4 words hashed, then every word mixed into every other
+    pool = [_hashmix(w[:, i], i) for i in range(4)]
+    k = 4
+    for src in range(4):
+        for dst in range(4):
+            if src != dst:
+                pool[dst] = _mix(pool[dst], _hashmix(pool[src], k))
+                k += 1
+    words = []
+    for i in range(8):  # generate_state(4, uint64): 8 words from the pool, cycled
+        v = ((pool[i % 4] ^ _STATE_CONSTS[i]) * _STATE_CONSTS[i + 1]) & _U32
+        words.append(v ^ (v >> np.uint64(16)))
+    # PCG64 seeding: state (words 0-3) and stream (4-7), each as two uint64 high word first
+    seed = [words[2], words[3], words[0], words[1]]
+    raw = [words[6], words[7], words[4], words[5]]
+    inc = [((raw[k] << np.uint64(1)) | (raw[k - 1] >> np.uint64(31) if k else np.uint64(1)))
+           & _U32 for k in range(4)]
+    st = _lcg_step([np.zeros_like(w[:, 0])] * 4, inc)
+    acc, carry = [], np.uint64(0)
+    for k in range(4):
+        a = st[k] + seed[k] + carry
+        acc.append(a & _U32)
+        carry = a >> np.uint64(32)
+    st = _lcg_step(acc, inc)
+    out = np.empty((len(w), n), np.float64)
+    for col in range(n):
+        st = _lcg_step(st, inc)
+        x = ((st[3] << np.uint64(32)) | st[2]) ^ ((st[1] << np.uint64(32)) | st[0])
+        r = st[3] >> np.uint64(26)  # the state's top 6 bits
+        x = (x >> r) | (x << ((np.uint64(64) - r) & np.uint64(63)))
+        out[:, col] = (x >> np.uint64(11)).astype(np.float64) * (1.0 / 9007199254740992.0)
+    return out
 
 
 def uniform_for(*parts, base=None) -> float:

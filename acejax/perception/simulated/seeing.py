@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 from functools import lru_cache
+from typing import Sequence
 
 import jax
 import numpy as np
@@ -32,8 +33,8 @@ from acejax.perception.simulated import pixels, priors
 from acejax.perception.simulated.noise import (COLOR_NEIGHBOURS, SimPreset, confusable_with,
                                                confusion_probability, detail_factor,
                                                front_door_probability, perceived_depth_scale,
-                                               recognition_probability, rng_for, stable_hasher,
-                                               uniform_for)
+                                               recognition_probability, rng_for, seed_for,
+                                               stable_hasher, uniform_for, uniform_streams)
 from acejax.world.types import House
 
 FAR_DEPTH_M = 3.5  # beyond the coverage range (Eq. 21): space not yet inspected up close
@@ -221,45 +222,96 @@ _ENTRANCE_FIXTURES = ("shoe rack", "coat rack", "shoes")
 
 def perceive(vis: VisibleInstances, table: SceneTable, p: SimPreset, seed: int) -> list[Percept]:
     """Percepts of every visible instance of ``vis`` (rows in order)."""
+    return perceive_many([vis], [table], p, seed)[0]
+
+
+def perceive_many(views: Sequence[VisibleInstances], tables: Sequence[SceneTable],
+                  p: SimPreset, seed: int) -> list[list[Percept]]:
+    """:func:`perceive` of each view (``tables[i]``: the house of ``views[i]``). Each recognised
+    instance reads its label and colour from its own stream, ``rng_for(..., iid, "read")``;
+    the streams of all the views' recognised instances are drawn in one array call."""
+    firsts = [_recognise(vis, table, p, seed) for vis, table in zip(views, tables)]
+    seeds = [seed_for(iid, "read", base=f.view) for f in firsts for _, iid, _ in f.seen]
+    draws = iter(uniform_streams(seeds, _READ_DRAWS).tolist())
+    return [_judge_front_doors(vis, _read(f, draws), p, seed) for vis, f in zip(views, firsts)]
+
+
+_READ_DRAWS = 4  # a label's look-alike test and pick, a colour's neighbour test and pick
+
+
+@dataclass(frozen=True)
+class _Recognised:
+    """What :func:`_recognise` leaves for :func:`_read`: the percepts so far (None for the
+    recognised, still unread), (row, id, u) of the recognised, the attributes and the
+    Percept fields (area, size_m, rests_on) of every row, and the confusion and attribute
+    probabilities per row."""
+
+    out: list
+    seen: list
+    attrs: list
+    common: list
+    view: object  # the sha256 state every draw of the view starts from
+    p_col: np.ndarray
+    p_st: np.ndarray
+    c_cat: np.ndarray
+    c_col: np.ndarray
+
+
+def _recognise(vis: VisibleInstances, table: SceneTable, p: SimPreset, seed: int) -> _Recognised:
+    """Which visible instances are recognised: one uniform per (view, instance) below p_cat."""
     depth_scale = perceived_depth_scale(p, seed, vis.source_key)
     areas = vis.effective_area()
     seen_area = areas * detail_factor(vis.depth * depth_scale, vis.facing)
     p_cat = recognition_probability(seen_area, p.a50_px, p.slope, p.p_max)
-    p_col = recognition_probability(seen_area, p.a50_px * p.color_factor, p.slope, p.p_max)
-    p_st = recognition_probability(seen_area, p.a50_px * p.state_factor, p.slope, p.p_max)
-    c_cat = confusion_probability(seen_area, p.a50_px, p.slope, p.confusion_max)
-    c_col = confusion_probability(seen_area, p.a50_px * p.color_factor, p.slope,
-                                  p.color_confusion_max)
     size_m = np.sqrt(vis.count.astype(np.float64)) * vis.depth * depth_scale / vis.focal_px
     attrs = [table.attributes(int(i)) for i in vis.ids]
     view = stable_hasher(seed, p.name, vis.source_key)  # the parts every draw here starts with
-    out = []
-    for r in range(vis.n):
-        iid, a = int(vis.ids[r]), attrs[r]
-        common = dict(size_m=float(size_m[r]), rests_on=int(vis.rests_on[r]))
+    common = list(zip(areas.tolist(), size_m.tolist(), vis.rests_on.tolist()))
+    out, seen = [], []
+    for r, iid in enumerate(vis.ids.tolist()):
+        a, (area, size, rests_on) = attrs[r], common[r]
         if a.category in STRUCTURE:
-            out.append(Percept(r, iid, float(areas[r]), True, a.category, None, None, True,
-                               **common))
+            out.append(Percept(r, iid, area, True, a.category, None, None, True, size, rests_on))
             continue
         u = uniform_for(iid, "see", base=view)
-        if u >= p_cat[r]:
-            out.append(Percept(r, iid, float(areas[r]), False, None, None, None, False,
-                               **common))
-            continue
-        g = rng_for(iid, "read", base=view)
+        if u < p_cat[r]:
+            seen.append((r, iid, u))
+            out.append(None)
+        else:
+            out.append(Percept(r, iid, area, False, None, None, None, False, size, rests_on))
+    return _Recognised(
+        out, seen, attrs, common, view,
+        p_col=recognition_probability(seen_area, p.a50_px * p.color_factor, p.slope, p.p_max),
+        p_st=recognition_probability(seen_area, p.a50_px * p.state_factor, p.slope, p.p_max),
+        c_cat=confusion_probability(seen_area, p.a50_px, p.slope, p.confusion_max),
+        c_col=confusion_probability(seen_area, p.a50_px * p.color_factor, p.slope,
+                                    p.color_confusion_max))
+
+
+def _read(f: _Recognised, draws) -> list[Percept]:
+    """The recognised instances' label (maybe a look-alike), colour (maybe a neighbour) and
+    state, each from its stream of ``draws`` (taken in order)."""
+    out = f.out
+    for r, iid, u in f.seen:
+        g, k, a = next(draws), 0, f.attrs[r]
         label = a.category
         alts = confusable_with(a.category)
-        if alts and g.random() < c_cat[r]:
-            label = _pick(alts, g.random())
+        if alts:
+            k += 1
+            if g[k - 1] < f.c_cat[r]:
+                label, k = _pick(alts, g[k]), k + 1
         color = None
-        if u < p_col[r] and a.color:
+        if u < f.p_col[r] and a.color:
             color = a.color
             nb = COLOR_NEIGHBOURS.get(color, ())
-            if nb and g.random() < c_col[r]:
-                color = _pick(nb, g.random())
-        state = a.state if (u < p_st[r] and a.state) else None
-        out.append(Percept(r, iid, float(areas[r]), True, label, color, state, False, **common))
-    return _judge_front_doors(vis, out, p, seed)
+            if nb:
+                k += 1
+                if g[k - 1] < f.c_col[r]:
+                    color, k = _pick(nb, g[k]), k + 1
+        state = a.state if (u < f.p_st[r] and a.state) else None
+        area, size, rests_on = f.common[r]
+        out[r] = Percept(r, iid, area, True, label, color, state, False, size, rests_on)
+    return out
 
 
 def _judge_front_doors(vis: VisibleInstances, percepts: list[Percept], p: SimPreset,
