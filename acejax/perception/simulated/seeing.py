@@ -289,25 +289,22 @@ def _recognise(vis: VisibleInstances, table: SceneTable, p: SimPreset, seed: int
 
 
 def _read(f: _Recognised, draws) -> list[Percept]:
-    """The recognised instances' label (maybe a look-alike), colour (maybe a neighbour) and
-    state, each from its stream of ``draws`` (taken in order)."""
+    """Fill ``f.out``: the recognised instances' label (maybe a look-alike), colour (maybe a
+    neighbour) and state, each instance from its own stream of ``draws``, taken in order as
+    its Generator's ``random()`` calls would be."""
     out = f.out
     for r, iid, u in f.seen:
-        g, k, a = next(draws), 0, f.attrs[r]
+        g, a = iter(next(draws)), f.attrs[r]
         label = a.category
         alts = confusable_with(a.category)
-        if alts:
-            k += 1
-            if g[k - 1] < f.c_cat[r]:
-                label, k = _pick(alts, g[k]), k + 1
+        if alts and next(g) < f.c_cat[r]:
+            label = _pick(alts, next(g))
         color = None
         if u < f.p_col[r] and a.color:
             color = a.color
             nb = COLOR_NEIGHBOURS.get(color, ())
-            if nb:
-                k += 1
-                if g[k - 1] < f.c_col[r]:
-                    color, k = _pick(nb, g[k]), k + 1
+            if nb and next(g) < f.c_col[r]:
+                color = _pick(nb, next(g))
         state = a.state if (u < f.p_st[r] and a.state) else None
         area, size, rests_on = f.common[r]
         out[r] = Percept(r, iid, area, True, label, color, state, False, size, rests_on)
