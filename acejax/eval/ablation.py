@@ -46,6 +46,9 @@ class AblationError(ValueError):
     """A table that cannot be built from the given records or settings."""
 
 
+COMPONENTS = ("DP", "AHS", "VFR", "HLP")  # the mark columns, in the paper's order
+
+
 @dataclass(frozen=True)
 class Row:
     """One table row: the configuration (``acejax.run.methods`` name), its label, the component
@@ -237,7 +240,7 @@ def build_table(records: list[dict], number: int, task: str, seed: int = 0) -> d
             continue
         ref = _resolve_ref(row, rows_by, present)
         entry = {"method": row.method, "label": row.label, "section": row.section,
-                 "marks": dict(zip(("DP", "AHS", "VFR", "HLP"), row.marks)), "ref": ref,
+                 "marks": dict(zip(COMPONENTS, row.marks)), "ref": ref,
                  "units": 0, **fallback_counts(by[row.method])}
         for m in metrics:
             vals = unit_values(by[row.method], task, m)
@@ -376,10 +379,16 @@ def _seeds(t: dict) -> list[str]:
                    for sd in r.get(m + "_by_seed", {})}, key=int)
 
 
+def _marks(row: dict) -> list[str]:
+    """A row's marks in the columns' order (a table read back from tables.json, which is
+    written with sorted keys, holds them in alphabetical order)."""
+    return [row["marks"][c] for c in COMPONENTS]
+
+
 def table_markdown(t: dict) -> str:
     ms = t["metrics"]
     seeds = _seeds(t)
-    head = ["Method", "DP", "AHS", "VFR", "HLP", "n"]
+    head = ["Method", *COMPONENTS, "n"]
     for m in ms:
         head += [f"{LABELS[m]} ↑ [95% CI]", "Δ [95% CI], p"]
         if seeds:
@@ -398,7 +407,7 @@ def table_markdown(t: dict) -> str:
         if section is not None and r["section"] != section:
             lines.append("| " + " | ".join([""] * len(head)) + " |")
         section = r["section"]
-        cells = [r["label"], *r["marks"].values(), str(r["units"])]
+        cells = [r["label"], *_marks(r), str(r["units"])]
         for m in ms:
             lo, hi = r[m + "_ci"]
             cells.append(f"{r[m]:.1f} [{lo:.1f}, {hi:.1f}]")
@@ -443,7 +452,7 @@ def table_csv(t: dict) -> str:
     ms = t["metrics"]
     seeds = _seeds(t)
     types = t.get("goal_types", [])
-    w.writerow(["table", "task", "method", "label", "section", "DP", "AHS", "VFR", "HLP", "units",
+    w.writerow(["table", "task", "method", "label", "section", *COMPONENTS, "units",
                 "ref", "vlm_requests", "vlm_fallbacks"]
                + [c for m in ms for c in (m, m + "_lo", m + "_hi", m + "_delta", m + "_delta_lo",
                                           m + "_delta_hi", m + "_delta_p",
@@ -453,7 +462,7 @@ def table_csv(t: dict) -> str:
     blank = lambda v: "" if v is None else v
     for r in t["rows"]:
         line = [t["table"], t["task"], r["method"], r["label"], r["section"],
-                *r["marks"].values(), r["units"], r["ref"] or "", r.get("vlm_requests", ""),
+                *_marks(r), r["units"], r["ref"] or "", r.get("vlm_requests", ""),
                 r.get("vlm_fallbacks", "")]
         for m in ms:
             dci = r.get(m + "_delta_ci") or ["", ""]

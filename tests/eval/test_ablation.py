@@ -92,6 +92,20 @@ def test_markdown_and_csv():
     assert len(rows) == 13 and rows[8]["method"] == "no-dp" and float(rows[8]["llm_match_delta"]) == -50
 
 
+def test_marks_keep_their_columns_in_a_table_read_back_from_json():
+    """tables.json is written with sorted keys; the README re-renders tables from it, so the
+    marks must land under DP, AHS, VFR, HLP whatever their order in the dict."""
+    import json
+    t = ab.build_table(_records(), 4, "eqa")
+    back = json.loads(json.dumps(t, sort_keys=True))
+    for table in (t, back):
+        md = ab.table_markdown(table)
+        assert "| DP w/o verify | loc. only | × | × | × |" in md
+        assert "| w/o DP | × | ✓ | ✓ | ✓ |" in md and "| w/o HLP | ✓ | ✓ | ✓ | × |" in md
+        rows = {r["method"]: r for r in csv.DictReader(io.StringIO(ab.table_csv(table)))}
+        assert [rows["no-vfr"][c] for c in ("DP", "AHS", "VFR", "HLP")] == ["✓", "✓", "×", "✓"]
+
+
 def test_delta_p_is_scipys_wilcoxon_over_the_shared_units():
     from scipy import stats
     a = [eqa("ace", f"q{i}", s) for i, s in enumerate([5, 5, 4, 5, 3, 5, 4, 5])]
