@@ -1,5 +1,6 @@
-"""`acejax sweep`, `acejax ablate` and `acejax analyze` end to end on demo-eqa (tiny budgets,
-64² renders, B = 4; every run shares one compiled program, so the module compiles once)."""
+"""`acejax sweep`, `acejax ablate` and `acejax analyze` end to end on the demo suite's first EQA
+questions (tiny budgets, 64² renders, B = 3: the golden demo run's shapes, so these runs share
+its compiled programs: test_driver, which starts first, has put them in the session's cache)."""
 
 import argparse
 import csv
@@ -12,7 +13,7 @@ from acejax.run import sweep_commands
 from acejax.run.manifest import RunFolderError
 from acejax.run.records import read_records
 
-COMMON = ["--suite", "demo-eqa", "--batch", "4", "--resolution", "64", "--no-progress",
+COMMON = ["--suite", "demo", "--batch", "3", "--resolution", "64", "--no-progress",
           "--checkpoint-every", "2"]
 
 
@@ -211,9 +212,9 @@ def test_resume_attributes_every_request_once(runs, tmp_path):
     from acejax.run.driver import Evaluator
     from acejax.tasks.suites import build_suite
     sim = SimConfig(camera=CameraConfig(width=64, height=64))
-    suite = build_suite("demo-eqa", sim)
+    suite = build_suite("demo", sim)
     configs, jobs = jobs_for(suite, ["ace"], 2)
-    settings = RunSettings(batch=4, budget_eqa=4, checkpoint_every=2, progress=False)
+    settings = RunSettings(batch=3, budget_eqa=4, checkpoint_every=2, progress=False)
 
     class Crashing(Evaluator):
         def step(self):

@@ -178,17 +178,22 @@ def simulator(committed):
 
 @pytest.fixture(scope="module")
 def sim_answers(committed, simulator):
-    """The simulator's responses to the whole committed set, by item id."""
+    """The simulator's responses to the first 4 items of every kind of the committed set, by
+    item id (the whole set, 300 items, is a minute more of rendering: `acejax calibrate`)."""
     from acejax.perception.calibration_commands import answer_all
     C.check_scenes(committed, simulator.scene_digest)  # the houses are the recorded ones
-    resp = answer_all(simulator, [committed.request(it, "sim") for it in committed.items])
-    return {it.id: r for it, r in zip(committed.items, resp)}
+    items = committed.first_of_each_kind(4)
+    resp = answer_all(simulator, [committed.request(it, "sim") for it in items])
+    return {it.id: r for it, r in zip(items, resp)}
 
 
-def test_simulator_answers_the_whole_committed_set_schema_valid(committed, sim_answers):
+def test_simulator_answers_every_kind_of_the_committed_set_schema_valid(committed, sim_answers):
     bad = [(i, r.error) for i, r in sim_answers.items() if not r.reliable]
     assert not bad, bad[:5]
+    assert {it.kind for it in committed.items if it.id in sim_answers} == set(KINDS)
     for it in committed.items:
+        if it.id not in sim_answers:
+            continue
         r = sim_answers[it.id]
         assert r.kind == it.kind
         validate_reply(it.kind, r.value, committed.request(it, "sim").context())

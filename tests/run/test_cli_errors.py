@@ -122,7 +122,11 @@ def test_unreachable_vlm_server_stops_the_run_loudly(tmp_path):
     url = f"http://127.0.0.1:{s.getsockname()[1]}/v1"
     s.close()
     out = tmp_path / "o"
-    r = subprocess.run([sys.executable, "-m", "acejax.cli", "run"] + TINY
+    # the golden demo run's suite and shapes: its programs (test_driver, which starts first)
+    # are in the session's compile cache
+    demo = ["--suite", "demo", "--episodes", "1", "--batch", "3", "--budget", "4",
+            "--resolution", "64", "--no-progress"]
+    r = subprocess.run([sys.executable, "-m", "acejax.cli", "run"] + demo
                        + ["--methods", "ace", "--vlm", "openai", "--base-url", url,
                           "--vlm-retries", "0", "--out", str(out)],
                        env={**os.environ, "OPENAI_API_KEY": "EMPTY"}, capture_output=True,

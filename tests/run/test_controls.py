@@ -156,20 +156,24 @@ def test_oracle_hint_is_the_nearest_view_point_and_faces_the_evidence(house_bank
 SIM = SimConfig(camera=CameraConfig(width=64, height=64))
 
 
-def _run(name, methods, out, episodes, budget=20):
-    suite = build_suite(name, SIM)
-    configs, jobs = jobs_for(suite, list(methods), episodes)
+def _run(task, methods, out, budget=20):
+    """The methods on the demo suite's first episode of ``task``, at the golden demo run's
+    shapes (B = 3, 64²: test_driver), so the compiled programs are shared."""
+    suite = build_suite("demo", SIM)
+    configs, jobs = jobs_for(suite, list(methods))
+    first = next(j.episode_id for j in jobs if j.task == task)
+    jobs = [j for j in jobs if j.episode_id == first]
     queue = build_queue("sim", suite.bank, None, None, 0, out / "cache.sqlite")
     try:
         ev = Evaluator(jobs, configs, queue, suite.bank, SIM, out,
-                       RunSettings(batch=2, budget_eqa=budget, budget_goal=budget, progress=False))
+                       RunSettings(batch=3, budget_eqa=budget, budget_goal=budget, progress=False))
         return ev.run()
     finally:
         queue.close()
 
 
 def test_controls_run_through_the_driver_on_eqa(tmp_path):
-    recs = _run("demo-eqa", ["blind", "oracle"], tmp_path, episodes=1)
+    recs = _run("eqa", ["blind", "oracle"], tmp_path)
     assert len(recs) == 2
     for r in recs:
         assert r["vlm"] == {"final_answer": 1, "llm_match": 1} and r["prediction"]
@@ -182,7 +186,8 @@ def test_controls_run_through_the_driver_on_eqa(tmp_path):
 
 
 def test_controls_run_through_the_driver_on_navigation(tmp_path):
-    recs = _run("demo-ovon", ["blind", "oracle"], tmp_path, episodes=1)
+    recs = _run("ovon", ["blind", "oracle"], tmp_path)
+    assert len(recs) == 2
     for r in recs:
         (s,) = r["subtasks"]
         assert r["vlm"] == {} and s["stop"] == "commit"

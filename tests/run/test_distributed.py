@@ -180,24 +180,28 @@ def test_shard_options_are_checked():
 
 def test_run_as_two_processes_of_this_machine_matches_one_process(monkeypatch, tmp_path):
     """Without Ray, and with Ray unavailable: the shards run as two spawned processes sharing
-    one VLM cache, and the merged records and summary are a single process's."""
+    one VLM cache, and the merged records and summary are a single process's: those of the
+    golden demo records (tests/data), whose settings these are."""
+    from demo_records import PATH as GOLDEN
     monkeypatch.setitem(sys.modules, "ray", None)
-    env = {**os.environ, "ACEJAX_COMPILE_CACHE": str(tmp_path / "xla")}
-    monkeypatch.setenv("ACEJAX_COMPILE_CACHE", str(tmp_path / "xla"))  # the shards load it
-    base, sharded = tmp_path / "base", tmp_path / "sharded"
-    _baseline(RUN, base, env)
-    args = _args(commands, RUN[1:] + ["--out", str(sharded), "--ray", "processes", "--shards",
-                                      "2"])
+    out, ref = tmp_path / "sharded", tmp_path / "ref"
+    args = _args(commands, ["--suite", "demo", "--methods", "ace", "--episodes", "2", "--batch",
+                            "3", "--budget", "4", "--resolution", "64", "--no-progress",
+                            "--out", str(out), "--ray", "processes", "--shards", "2"])
     assert commands.main(args) == 0
-    want, got = read_records(base / "episodes.jsonl"), read_records(sharded / "episodes.jsonl")
-    assert len(got) == len({r["job_id"] for r in got}) == 2
+    got = read_records(out / "episodes.jsonl")
+    want = [r for r in read_records(GOLDEN) if r["job_id"] in {r["job_id"] for r in got}]
+    assert len(got) == len({r["job_id"] for r in got}) == len(want) == 2
     assert _by_id(got, PAYMENT) == _by_id(want, PAYMENT)
-    assert json.loads((sharded / "summary.json").read_text()) == json.loads(
-        (base / "summary.json").read_text())
-    workers = [json.loads((sharded / "shards" / str(k) / "worker.json").read_text())
+    ref.mkdir()
+    commands.write_summary(ref, want)  # the same summary, less the run's judge
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary.pop("judge")["identity"]["backend"] == "simulated-vlm"
+    assert summary == json.loads((ref / "summary.json").read_text())
+    workers = [json.loads((out / "shards" / str(k) / "worker.json").read_text())
                for k in (0, 1)]
     assert len({w["pid"] for w in workers} | {os.getpid()}) == 3  # a process each
-    assert not (sharded / "shards" / "0" / "vlm-cache.sqlite").exists()  # one shared cache
+    assert not (out / "shards" / "0" / "vlm-cache.sqlite").exists()  # one shared cache
 
 
 def _dies_once(work, task):

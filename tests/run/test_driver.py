@@ -1,7 +1,6 @@
 """End-to-end runs of the batched loop on the demo suites (tiny budgets, small images)."""
 
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -17,6 +16,7 @@ from demo_records import METHODS, PATH as GOLDEN, SIM as GOLDEN_SIM, demo_record
 
 SIM = SimConfig(camera=CameraConfig(width=64, height=64))
 SETTINGS = dict(batch=3, budget_eqa=3, budget_goal=3, progress=False)
+PAYMENT = ("vlm_sources", "vlm_tokens")  # who paid for a request: see the kill test
 
 
 @pytest.fixture(scope="module")
@@ -75,15 +75,17 @@ def test_refuses_to_overwrite_a_finished_run(demo, tmp_path):
 
 
 def test_sigkill_and_resume_give_the_uninterrupted_results(tmp_path):
-    """A run killed with SIGKILL after its first checkpoint, resumed with --resume, ends with
-    every episode exactly once and the records of an uninterrupted run."""
-    args = [sys.executable, "-m", "acejax.cli", "run", "--suite", "demo-eqa", "--methods",
-            "ace", "--batch", "2", "--budget", "4", "--resolution", "64", "--checkpoint-every",
-            "2", "--no-progress"]
-    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
-    full, killed = tmp_path / "full", tmp_path / "killed"
-    subprocess.run(args + ["--out", str(full)], check=True, env=env, capture_output=True)
-    proc = subprocess.Popen(args + ["--out", str(killed)], env=env, stdout=subprocess.DEVNULL,
+    """A run killed with SIGKILL after its first checkpoints, resumed with --resume, ends with
+    every episode exactly once and the records of an uninterrupted run: the golden records of
+    ACE's first 6 episodes, whose settings these are (the golden test has compiled their
+    programs). Who paid for a request depends on the jobs it shared a cache and a step with
+    (the golden run has three methods), so payment is checked for consistency here, and for
+    equality across a resume in test_commands_e2e."""
+    args = [sys.executable, "-m", "acejax.cli", "run", "--suite", "demo", "--methods", "ace",
+            "--episodes", "6", "--batch", "3", "--budget", "4", "--resolution", "64",
+            "--checkpoint-every", "2", "--no-progress"]
+    killed = tmp_path / "killed"
+    proc = subprocess.Popen(args + ["--out", str(killed)], stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
     deadline = time.time() + 600
     ck = killed / "checkpoints"
@@ -94,15 +96,16 @@ def test_sigkill_and_resume_give_the_uninterrupted_results(tmp_path):
     assert proc.poll() is None, "the run ended before it could be killed"
     proc.send_signal(signal.SIGKILL)
     proc.wait()
-    done_before = sum(1 for _ in open(killed / "episodes.jsonl")) if (killed / "episodes.jsonl").exists() else 0
-    assert done_before < 7
-    subprocess.run(args + ["--out", str(killed), "--resume"], check=True, env=env, capture_output=True)
-    a = [json.loads(l) for l in open(full / "episodes.jsonl")]
-    b = [json.loads(l) for l in open(killed / "episodes.jsonl")]
-    assert len(b) == len({r["job_id"] for r in b}) == 7
-    # Requests replayed after the kill (made after the last checkpoint) are answered from the
-    # reply cache; the paid log still counts them as paid, so the records are equal in full.
-    assert _strip(a) == _strip(b)
+    kept = killed / "episodes.jsonl"
+    assert (sum(1 for _ in open(kept)) if kept.exists() else 0) < 6
+    subprocess.run(args + ["--out", str(killed), "--resume"], check=True, capture_output=True)
+    got = [json.loads(line) for line in open(killed / "episodes.jsonl")]
+    assert len(got) == len({r["job_id"] for r in got}) == 6
+    golden = _strip(map(json.loads, GOLDEN.read_text().splitlines()), PAYMENT)
+    assert _strip(got, PAYMENT) == {j: golden[j] for j in _strip(got)}
+    for r in got:  # every request of an episode attributed once
+        assert {k: sum(v.values()) for k, v in r["vlm_sources"].items()} == {
+            k: v for k, v in r["vlm"].items() if k != "fallbacks"}
 
 
 def test_a_request_the_agent_cannot_form_is_counted_and_the_run_goes_on(demo, tmp_path,
