@@ -2,9 +2,10 @@
 --ray` give the records and summaries of a single-process run; a killed shard resumes. The
 same without Ray (`--ray processes`).
 
-Tiny runs (budget 3, 64² renders, B = 2). The single-process baselines run first as
+Tiny runs (budget 3, 64² renders, B = 2). The Ray tests' single-process baselines run first as
 subprocesses and fill a JAX compilation cache that the Ray workers (started by this module with
-the same environment) reuse, so the shards do not compile again.
+the same environment) reuse, so the shards do not compile again. The `--ray processes` run has
+the golden demo run's settings (B = 3, budget 4) and is checked against its records.
 """
 
 import argparse
