@@ -1,7 +1,7 @@
 """Whole-run benchmark: slot-steps/s, jobs/hour and seconds per phase of ``acejax run``.
 
 For each scene kind and batch size B, runs ``--jobs`` jobs of one method (default ACE) on a
-procedural suite with the simulated VLM and a cold reply cache, and times every phase of the
+procedural suite (or the ``--suite`` named) with the simulated VLM and a cold reply cache, and times every phase of the
 decision step (:mod:`acejax.run.phases`: compile, observe, remember, think, decide, navigate,
 host). ``--scene procedural`` renders the houses with the JAX box renderer; ``--scene mesh``
 exports the same houses to GLB and runs them through the Warp mesh renderer, as a real scan
@@ -10,7 +10,8 @@ not counted).
 
 Prints a table and writes ``results/bench_run.json`` as ``{"rows": [{"impl", "device",
 "batch", "scene", "slot_steps_per_s", "jobs_per_hour", "phase_s": {...}, ...}]}``; rows for
-other (impl, device, batch, scene, method, budget) are kept, so CPU and GPU rows accumulate.
+other (impl, device, batch, scene, method, task, budget, resolution, suite) are kept, so CPU and
+GPU rows accumulate.
 """
 
 from __future__ import annotations
@@ -23,10 +24,11 @@ import time
 from pathlib import Path
 
 from acejax.bench_paths import add_output_arguments, bench_path
-from acejax.config import ConfigError
+from acejax.config import ConfigError, SimConfig
 from acejax.results import merge_rows, write_json
 
 SCENES = ("procedural", "mesh")
+DEFAULT_RESOLUTION = SimConfig().camera.width
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -43,12 +45,25 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "least 4: a house holds a few questions of each category)")
     parser.add_argument("--budget", type=int, default=50, help="decision steps per (sub)task")
     parser.add_argument("--seed", type=int, default=7, help="procedural suite seed")
+    parser.add_argument("--suite", default=None,
+                        help="run the first --jobs jobs of --task of this suite (`acejax list "
+                             "suites`) instead of a procedural suite of --houses and --seed")
+    parser.add_argument("--resolution", type=int, default=None,
+                        help="mapping render size in pixels (default: the run's, "
+                             f"{DEFAULT_RESOLUTION})")
     add_output_arguments(parser, "run")
 
 
-def _suite(task: str, jobs: int, houses: int, seed: int, sim):
+def _suite_name(args, n_jobs: int) -> str:
+    if args.suite:
+        return args.suite
+    houses = args.houses or max(4, -(-n_jobs // 4))
+    return f"procedural:{args.task}={n_jobs},houses={houses},seed={args.seed}"
+
+
+def _suite(name: str, sim):
     from acejax.tasks.suite_cache import load_suite  # the build is not what a row times
-    return load_suite(f"procedural:{task}={jobs},houses={houses},seed={seed}", sim)
+    return load_suite(name, sim)
 
 
 def _mesh_bank(suite, sim, folder: Path):
@@ -80,15 +95,17 @@ def bench_row(scene: str, batch: int, args, sim) -> dict:
     from acejax.run.phases import PhaseClock
 
     n_jobs = args.jobs or max(batch, 4)
-    houses = args.houses or max(4, -(-n_jobs // 4))
+    name = _suite_name(args, n_jobs)
     t_build = time.perf_counter()
-    suite = _suite(args.task, n_jobs, houses, args.seed, sim)
+    suite = _suite(name, sim)
     with tempfile.TemporaryDirectory(prefix="acejax-bench-run-") as tmp:
         tmp = Path(tmp)
         bank = suite.bank if scene == "procedural" else _mesh_bank(suite, sim, tmp)
         suite = replace(suite, bank=bank)
         configs, jobs = jobs_for(suite, [args.method])
-        jobs = jobs[:n_jobs]
+        jobs = [j for j in jobs if j.task == args.task][:n_jobs]
+        if not jobs:
+            raise ConfigError(f"bench run: suite {name!r} has no {args.task} episodes")
         build_s = time.perf_counter() - t_build
         renderer = SceneRenderer(bank.houses(), geometry=bank.geometry)
         queue = VLMQueue(SimulatedVLM(renderer, "strong", seed=0), cache=tmp / "cache.sqlite")
@@ -107,7 +124,7 @@ def bench_row(scene: str, batch: int, args, sim) -> dict:
     steady = wall - clock.seconds["compile"]
     totals = queue.totals()
     return {"scene": scene, "batch": batch, "method": args.method, "task": args.task,
-            "budget": args.budget, "jobs": len(records), "slot_steps": ev.slot_steps,
+            "budget": args.budget, "resolution": sim.camera.width, "jobs": len(records), "slot_steps": ev.slot_steps,
             "steps": ev.global_step, "wall_s": round(wall, 3),
             "slot_steps_per_s": round(ev.slot_steps / wall, 3),
             "slot_steps_per_s_steady": round(ev.slot_steps / max(steady, 1e-9), 3),
@@ -115,7 +132,7 @@ def bench_row(scene: str, batch: int, args, sim) -> dict:
             "phase_s": {k: round(v, 3) for k, v in clock.seconds.items()},
             "vlm_requests": totals.requests, "vlm_sent": totals.sent,
             "suite_build_s": round(build_s, 3),
-            "houses": f"procedural:{args.task}={n_jobs},houses={houses},seed={args.seed}"}
+            "houses": name}
 
 
 def _table(rows: list[dict]) -> str:
@@ -132,14 +149,17 @@ def _table(rows: list[dict]) -> str:
 
 
 def main(args: argparse.Namespace) -> int:
-    from acejax.config import SimConfig
     from acejax.render.bench import device_label
     from acejax.run.methods import method
 
     args.out = bench_path(args.out, "run")
     if min(args.batch) < 1 or args.budget < 1 or (args.houses is not None and args.houses < 1) \
-            or (args.jobs is not None and args.jobs < 1):
-        raise ConfigError("--batch, --budget, --houses and --jobs must be >= 1")
+            or (args.jobs is not None and args.jobs < 1) \
+            or (args.resolution is not None and args.resolution < 8):
+        raise ConfigError("--batch, --budget, --houses and --jobs must be >= 1, "
+                          "--resolution >= 8")
+    if args.suite and args.houses is not None:
+        raise ConfigError("--houses makes a procedural suite: not with --suite")
     method(args.method)  # an unknown name fails before any work
     if "mesh" in args.scene:
         try:
@@ -147,7 +167,11 @@ def main(args: argparse.Namespace) -> int:
         except ImportError as e:
             raise ConfigError(f"--scene mesh needs warp-lang ({e})") from None
     import jax
+
+    from acejax.config import CameraConfig
     sim = SimConfig()
+    if args.resolution is not None:
+        sim = SimConfig(camera=CameraConfig(width=args.resolution, height=args.resolution))
     device = args.device_name or device_label()
     rows = []
     fresh = args.fresh
@@ -159,7 +183,8 @@ def main(args: argparse.Namespace) -> int:
             print(_table([row]).splitlines()[-1], file=sys.stderr, flush=True)
             # written after every row: a long benchmark cut short keeps what it measured
             merged = merge_rows(args.out, [row], ("impl", "device", "batch", "scene", "method",
-                                                  "task", "budget"), fresh)
+                                                  "task", "budget", "resolution", "houses"),
+                                fresh)
             fresh = False
             write_json(args.out, {"benchmark": "run", "unit": "slot-steps/s (occupied slots)",
                                   "phases": "seconds; compile counted apart (acejax.run.phases)",

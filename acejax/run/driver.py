@@ -54,6 +54,7 @@ from acejax.run.accounting import JobAccount, PaidLog
 from acejax.run.agent import APPROACH_POINT, DONE, SlotAgent, SlotView, StepPlan
 from acejax.run.bank import SceneBank
 from acejax.run.checkpoint import Checkpoints
+from acejax.run.goal_fields import GoalFields
 from acejax.run.jobs import Job
 from acejax.run.oracle import oracle_hint
 from acejax.run.phases import NO_CLOCK, PhaseClock, NoClock
@@ -177,6 +178,7 @@ class Evaluator:
         nx, ny = self.bank.reachable.shape[1:]
         self._nav_fields = self.shard.place(jnp.full((self.B, nx, ny), jnp.inf, jnp.float32))
         self._nav_key = np.full((self.B, 4), np.nan)
+        self.goal_fields = GoalFields(self.bank.reachable, sim.map.voxel_m)
 
     # ------------------------------------------------------------------ state
 
@@ -243,28 +245,17 @@ class Evaluator:
         return [instance_id_of(n) for n in slot.job.goals[slot.agent.subtask].instance_ids]
 
     def _start_subtasks(self, bs: list[int]) -> None:
-        """Geodesic fields to the (sub)tasks' goal view points of slots ``bs``, all in one
-        device call (padded to a power of two) and one copy back: L* now, success at the
-        stop."""
+        """Geodesic fields to the (sub)tasks' goal view points of slots ``bs`` (those not yet
+        known in one device call, acejax.run.goal_fields): L* now, success at the stop."""
         if not bs:
             return
-        n = 1 << int(math.ceil(math.log2(len(bs))))
-        src = np.zeros((n,) + tuple(self.bank.reachable.shape[1:]), bool)
-        scenes = np.zeros(n, np.int32)
-        ids = {}
-        for j, b in enumerate(bs):
-            job = self.slots[b].job
-            ids[b] = self._goal_ids(self.slots[b])
-            cells = self.bank[job.scene].view_point_cells(ids[b])
-            if len(cells):
-                src[j, cells[:, 0], cells[:, 1]] = True
-            scenes[j] = self._scene_of(job)
-        scenes[len(bs):] = scenes[0]  # padding rows: no sources, an all-inf field
-        fields = np.asarray(device.geodesic_to(self.bank.reachable, jnp.asarray(scenes),
-                                               jnp.asarray(src), cell_m=self.sim.map.voxel_m))
-        for j, b in enumerate(bs):
+        ids = {b: self._goal_ids(self.slots[b]) for b in bs}
+        fields = self.goal_fields.get([
+            (self._scene_of(self.slots[b].job),
+             self.bank[self.slots[b].job.scene].view_point_cells(ids[b])) for b in bs])
+        for b, field in zip(bs, fields):
             slot = self.slots[b]
-            slot.field = fields[j]
+            slot.field = field
             d = self._field_at(slot, slot.start_xy)
             slot.shortest_m = d if math.isfinite(d) else None
             if slot.agent.config.control == "oracle":  # the upper bound reads ground truth

@@ -1,10 +1,11 @@
 """Checks of slot sharding on 2 forced CPU devices, run as a script by tests/run/test_sharding.py.
 
 XLA's host device count is fixed when jax is first imported, so this runs in its own process:
-``python tests/run/sharded_check.py OUT_DIR``. Each check computes the same thing on one default
-device and sharded over both devices, in this process. Both checks run in one process and use
-the same shapes (the demo suite, B=2), so the programs the evaluator compiles serve the device
-check too; OUT_DIR/report.json gets "ok" or the failure's traceback for each check.
+``python tests/run/sharded_check.py OUT_DIR``. The device check runs one step sharded over
+both devices and reads its placement and its programs; the evaluator check runs jobs of the
+golden demo run sharded and compares with its records (tests/data). Both use the demo suite at
+B=2 and 64², so the programs the evaluator compiles serve the device check too;
+OUT_DIR/report.json gets "ok" or the failure's traceback for each check.
 """
 
 import json
@@ -24,7 +25,7 @@ import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
-from acejax.config import PLACE_TYPES, CameraConfig, SimConfig  # noqa: E402
+from acejax.config import PLACE_TYPES  # noqa: E402
 from acejax.mapping.state import init_map  # noqa: E402
 from acejax.memory.objects import ObjectMemory  # noqa: E402
 from acejax.memory.snapshots import SnapshotMemory  # noqa: E402
@@ -47,7 +48,12 @@ from acejax.tasks.suites import build_suite  # noqa: E402
 from acejax.world.mesh import house_mesh  # noqa: E402
 from acejax.world.mesh_scene import MeshSceneSource  # noqa: E402
 
-SIM = SimConfig(camera=CameraConfig(width=64, height=64))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from demo_records import METHODS as GOLDEN_METHODS, PATH as GOLDEN  # noqa: E402
+from demo_records import SETTINGS as GOLDEN_SETTINGS, SIM  # noqa: E402
+
+PAYMENT = ("vlm_sources", "vlm_tokens")  # who paid for a request (sent, cache hit, deduplicated)
+
 B = 2  # one slot per device
 
 
@@ -59,24 +65,6 @@ def _queue(bank, cache):
 
 def _np(tree):
     return jax.tree_util.tree_map(np.asarray, tree)
-
-
-def _assert_same(a, b, what):
-    """Integers and booleans (maps, frontier cells, choices, ...) equal; floats equal up to
-    rounding: XLA compiles the B/n-slot programs of the devices with other vectorisation than
-    the B-slot one, which moves some results by an ulp (e.g. the cos/sin of the panorama poses)."""
-    la, lb = jax.tree_util.tree_leaves_with_path(_np(a)), jax.tree_util.tree_leaves(_np(b))
-    assert len(la) == len(lb), what
-    for (path, x), y in zip(la, lb):
-        msg = f"{what}{jax.tree_util.keystr(path)}"
-        assert x.dtype == y.dtype and x.shape == y.shape, msg
-        if np.issubdtype(x.dtype, np.floating):
-            # An object's extent is an RMS distance of back-projected points from their mean
-            # (memory.objects): one ulp in the points becomes ~1e-5 m there; 0.1 mm is rounding.
-            atol = 1e-4 if msg.endswith(".extent") else 1e-6
-            np.testing.assert_allclose(x, y, rtol=1e-5, atol=atol, err_msg=msg)
-        else:
-            np.testing.assert_array_equal(x, y, err_msg=msg)
 
 
 # Steps left to GSPMD (plain jit); observe, remember and target_fields use per_slot.
@@ -102,7 +90,10 @@ def _assert_on_both(shard, tree, what):
 
 
 def check_device(suite) -> None:
-    """One decision step of the device functions on B=2 slots (1 per device) in 2 scenes."""
+    """One decision step of the device functions on B=2 slots (1 per device) in 2 scenes,
+    sharded: every output split over both devices and no step's program communicates. (That
+    sharded steps compute what one device does is the evaluator check's: its records are the
+    golden 1-device records.)"""
     bank = suite.bank
     scene_idx = np.array([0, 1], np.int32)
     configs = [method("ace"), method("baseline-2")]
@@ -133,24 +124,21 @@ def check_device(suite) -> None:
     def call(name, jitted, *args, **kw):
         """A GSPMD step: its program is checked for communication (lowered before the call,
         which may donate its inputs)."""
-        if shard_now[0].active:
-            comm[name] = _collectives(jitted, *args, **kw)
+        comm[name] = _collectives(jitted, *args, **kw)
         return jitted(*args, **kw)
 
     def step(shard: SlotSharding):
-        shard_now[0] = shard
         mesh = shard.mesh
         st = shard.place(state())
         boxes, reach, lab = shard.replicate((bank.geometry, bank.reachable, labels))
-        if mesh is not None:  # the public steps' programs, checked for communication
-            comm["observe"] = _collectives(device._observe, boxes, st.maps, st.scene, st.pose,
-                                           st.params.coverage_range_m, SIM.camera, mesh)
+        # the public steps' programs, checked for communication
+        comm["observe"] = _collectives(device._observe, boxes, st.maps, st.scene, st.pose,
+                                       st.params.coverage_range_m, SIM.camera, mesh)
         obs, maps, fr = device.observe(boxes, st.maps, st.scene, st.pose,
                                        st.params.coverage_range_m, SIM.camera)
-        if mesh is not None:
-            comm["remember"] = _collectives(device._remember, lab, st.objects, st.snapshots, obs,
-                                            st.scene, st.pose, jnp.asarray(t), SIM.camera.views,
-                                            mesh)
+        comm["remember"] = _collectives(device._remember, lab, st.objects, st.snapshots, obs,
+                                        st.scene, st.pose, jnp.asarray(t), SIM.camera.views,
+                                        mesh)
         objects, snapshots, det = device.remember(lab, st.objects, st.snapshots, obs, st.scene,
                                                   st.pose, jnp.asarray(t), SIM.camera.views)
         need = call("place_type_requests", place_type_requests_batch, st.params, st.status,
@@ -171,9 +159,8 @@ def check_device(suite) -> None:
         idx = jnp.asarray([1], jnp.int32)
         rows = (st.scene[idx], maps.origin[idx, :2], st.pose[idx], jnp.asarray(goal)[idx],
                 jnp.zeros(1, jnp.float32))
-        if mesh is not None:
-            comm["target_fields"] = _collectives(device._target_fields, reach,
-                                                 *split_rows(rows, mesh), SIM.map.voxel_m, mesh)
+        comm["target_fields"] = _collectives(device._target_fields, reach,
+                                             *split_rows(rows, mesh), SIM.map.voxel_m, mesh)
         new_fields = device.target_fields(reach, *rows, cell_m=SIM.map.voxel_m)
         fields = shard.place(jnp.full((B,) + bank.reachable.shape[1:], jnp.inf, jnp.float32))
         fields = call("put_rows", device.put_rows, fields, idx, new_fields)
@@ -189,15 +176,11 @@ def check_device(suite) -> None:
         return dict(obs=obs, frontiers=fr, det=det, need=need, dec=dec, state=new,
                     fields=fields, walked=walked2, remaining=remaining, refilled=refilled)
 
-    shard_now = [None]
-    one = step(SlotSharding.none())
     shard = SlotSharding.over(2)
     two = step(shard)
-    assert int(np.asarray(one["frontiers"].valid).sum()) > 0, "the check needs frontiers"
-    assert bool(np.asarray(one["dec"].valid).any())
-    assert bool(np.asarray(one["walked"]).any()), "the check needs a slot that moves"
-    for k in one:
-        _assert_same(one[k], two[k], k)
+    assert int(np.asarray(two["frontiers"].valid).sum()) > 0, "the check needs frontiers"
+    assert bool(np.asarray(two["dec"].valid).any())
+    assert bool(np.asarray(two["walked"]).any()), "the check needs a slot that moves"
     # Everything a step returns is split over both devices, except record_outcome's constant
     # "pending" flags (GSPMD replicates a constant; decide's outputs are split again).
     for k in ("obs", "state", "refilled", "dec", "det", "frontiers", "need", "fields", "walked",
@@ -210,12 +193,13 @@ def check_device(suite) -> None:
 
 
 def check_evaluator(suite, out: Path) -> None:
-    """A demo run (an OVON episode under ace and baseline-2, then an EQA question under ace in
-    the first slot freed; B=2, budget 3, 64²) gives the same episodes.jsonl on 1 device and
-    sharded over 2, also when killed and resumed.
-    Each run has its own VLM reply cache (in its folder), as a real run does: the records
-    count the requests answered from the cache, so they are compared whole."""
-    configs, all_jobs = jobs_for(suite, ["ace", "baseline-2"])
+    """Three jobs of the golden demo run (an OVON episode under ace and baseline-2, then an EQA
+    question under ace in the first slot freed; budget 4, 64² views) sharded over 2 devices
+    (B=2) give the golden records (tests/data/demo_records.jsonl, one device, B=3), less who
+    paid for each request, which depends on the jobs a run shares its cache and steps with;
+    a sharded run killed and resumed gives the uninterrupted sharded run's records in full.
+    Each run has its own VLM reply cache (in its folder), as a real run does."""
+    configs, all_jobs = jobs_for(suite, list(GOLDEN_METHODS))
     jobs = [j for j in all_jobs if j.task == "ovon"][:2] + [j for j in all_jobs
                                                             if j.task == "eqa"][:1]
     assert [(j.task, j.config_name) for j in jobs] == [
@@ -232,39 +216,44 @@ def check_evaluator(suite, out: Path) -> None:
                 raise Crash
             super().step()
 
-    def run(name, devices, cls=Evaluator, resume=False):
+    def run(name, cls=Evaluator, resume=False):
         d = out / name
         queue = _queue(suite.bank, d / "cache.sqlite")
-        settings = RunSettings(batch=B, budget_eqa=3, budget_goal=3, checkpoint_every=2,
-                               progress=False, devices=devices)
+        settings = RunSettings(**{**GOLDEN_SETTINGS, "batch": B, "checkpoint_every": 2,
+                                  "devices": 2})
         try:
             ev = cls(jobs, configs, queue, suite.bank, SIM, d, settings)
             recs = ev.run(resume=resume)
-            if devices:
-                _assert_on_both(ev.shard, ev.state, "evaluator state")
-            return {r["job_id"]: r for r in recs}, ev.global_step
+            _assert_on_both(ev.shard, ev.state, "evaluator state")
+            return {r["job_id"]: json.loads(json.dumps(r, sort_keys=True)) for r in recs}, \
+                ev.global_step
         finally:
             queue.close()
 
-    one, steps = run("one", None)
-    two, _ = run("two", 2)
-    assert set(one) == {j.job_id for j in jobs}
-    assert one == two, "records differ between 1 and 2 devices"
+    two, steps = run("two")
+    golden = {r["job_id"]: r for r in map(json.loads, GOLDEN.read_text().splitlines())}
+    assert set(two) == {j.job_id for j in jobs}
+
+    def unpaid(recs):
+        return {j: {k: v for k, v in r.items() if k not in PAYMENT} for j, r in recs.items()}
+
+    assert unpaid(two) == unpaid({j: golden[j] for j in two}), \
+        "records on 2 devices differ from the golden records of 1 device"
     # Killed at the last checkpoint before the end (right after it, so that no step is redone:
     # a redone step's requests would be cache hits and change the records' accounting), which
     # holds the EQA job in progress: the resumed run restores sharded state and steps on.
     crash_at[0] = (steps - 1) // 2 * 2
     assert crash_at[0] >= 2, steps
     try:
-        run("resumed", 2, Crashing)
+        run("resumed", Crashing)
         raise AssertionError("the crashing run did not crash")
     except Crash:
         pass
     done = (out / "resumed" / "episodes.jsonl").read_text().count("\n")
     assert done < len(jobs), "every job finished before the crash: the resume restores nothing"
-    resumed, _ = run("resumed", 2, resume=True)
-    assert resumed == one, "a sharded resume changed the records"
-    print("evaluator: identical records on 1 and 2 devices, and after a sharded resume")
+    resumed, _ = run("resumed", resume=True)
+    assert resumed == two, "a sharded resume changed the records"
+    print("evaluator: the golden records on 2 devices, and after a sharded resume")
 
 
 def check_errors(suite, out: Path) -> None:

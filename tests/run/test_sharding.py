@@ -1,5 +1,6 @@
 """Slot sharding: placement on this process's devices, and a 2-device run (a subprocess with 2
-forced CPU devices, tests/run/sharded_check.py) against a 1-device run."""
+forced CPU devices, tests/run/sharded_check.py) against one device and the golden demo
+records."""
 
 import json
 import os
@@ -63,7 +64,7 @@ def test_bad_device_counts_and_leaves_are_refused():
 
 @pytest.fixture(scope="module")
 def two_devices(tmp_path_factory):
-    """Runs the 2-device checks once (about 2 minutes on 2 CPU cores); their report."""
+    """Runs the 2-device checks once (about a minute on 2 CPU cores); their report."""
     out = tmp_path_factory.mktemp("sharded")
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(
         [str(ROOT)] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p])}
@@ -81,8 +82,8 @@ def test_device_steps_give_the_same_results_on_two_devices(two_devices):
 
 
 def test_evaluator_records_are_identical_on_two_devices(two_devices):
-    """A demo run sharded over 2 devices (and one killed and resumed) writes the records of
-    the 1-device run."""
+    """Jobs of the golden demo run sharded over 2 devices give its 1-device records (less who
+    paid for each request), and a sharded run killed and resumed gives them in full."""
     assert two_devices["evaluator"] == "ok", two_devices["evaluator"]
 
 
