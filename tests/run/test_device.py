@@ -12,7 +12,9 @@ SIM = SimConfig(camera=CameraConfig(width=64, height=64, views=4))
 
 @pytest.fixture(scope="module")
 def bank():
-    return SceneBank(["house-0", "house-1"], SIM)
+    """The demo suite's houses: with B = 4 slots (the bucket of the golden demo run's B = 3,
+    test_driver) the steps below are that run's programs, loaded from the compile cache."""
+    return SceneBank(["house-0", "house-1", "house-2"], SIM)
 
 
 def _origins(bank, idx):
@@ -34,27 +36,27 @@ def test_bank_grid_matches_the_map_grid(bank):
 
 
 def test_observe_then_navigate(bank):
-    idx = jnp.array([0, 1, 0], jnp.int32)
+    idx = jnp.array([0, 1, 0, 2], jnp.int32)
     maps = _origins(bank, np.asarray(idx))
     starts = np.stack([bank.scenes[int(s)].snap(bank.scenes[int(s)].house.start_xy) for s in idx])
-    pose = jnp.asarray(np.c_[starts, np.zeros(3)], jnp.float32)
-    obs, maps, fr = observe(bank.boxes, maps, idx, pose, jnp.full((3,), 3.5), SIM.camera)
-    assert obs.depth.shape == (3, 4, 64, 64)
+    pose = jnp.asarray(np.c_[starts, np.zeros(4)], jnp.float32)
+    obs, maps, fr = observe(bank.boxes, maps, idx, pose, jnp.full((4,), 3.5), SIM.camera)
+    assert obs.depth.shape == (4, 4, 64, 64)
     assert bool(np.asarray(maps.explored).any(axis=(1, 2)).all())
     # go 1 m towards a reachable cell 3 m away (geodesically), on slot 0 and 2 only
     s0 = bank.scenes[0].nav
     cells = np.argwhere(s0.reachable)
     origin = np.asarray(maps.origin[:, :2])
     target = s0.spec.to_world(cells[len(cells) // 2])
-    targets = jnp.asarray(np.stack([target, target, target]), jnp.float32)
+    targets = jnp.asarray(np.stack([target] * 4), jnp.float32)
     pose2, walked, remaining = navigate(bank.reachable, idx, jnp.asarray(origin), pose, targets,
-                                        jnp.zeros(3), jnp.array([True, False, True]),
+                                        jnp.zeros(4), jnp.array([True, False, True, False]),
                                         cell_m=0.1, step_length_m=1.0)
     w = np.asarray(walked)
     assert 0.85 < w[0] <= 1.0 + 1e-6 and w[1] == 0.0
     np.testing.assert_array_equal(np.asarray(pose2)[1], np.asarray(pose)[1])
     # the geodesic distance to the target fell by exactly the walked length
-    src = np.zeros((3,) + s0.reachable.shape, bool)
+    src = np.zeros((4,) + s0.reachable.shape, bool)
     c = s0.spec.to_cell(target)
     src[:, c[0], c[1]] = True
     field = np.asarray(geodesic_to(bank.reachable, idx, jnp.asarray(src), cell_m=0.1))
