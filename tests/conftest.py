@@ -27,19 +27,18 @@ from acejax.tasks import suite_cache
 
 # The longest files first (seconds of one worker with fresh caches, from `--durations`): most
 # are end-to-end runs. The demo golden run (test_driver) compiles the programs that
-# test_commands_e2e, test_controls, test_distributed and test_cli_errors's runs use (the same
-# suite and shapes), so those start after the files with programs of their own. Every other
-# file follows in its usual order.
+# test_commands_e2e, test_controls, test_distributed, test_cli_errors, test_bench_run and
+# test_device use (the same suite and shapes), so the long ones of those start after the files
+# with programs of their own. Every other file follows in its usual order.
 LONG_FIRST = (
-    "run/test_driver.py",                 # the demo's golden records, kill and resume: ~230 s
-    "run/test_sharding.py",               # the 2-device checks (a process of its own): ~130 s
-    "perception/test_calibration.py",     # ~50 s
-    "eval/test_commands_e2e.py",          # sweep, ablate and VLM-set runs: ~100 s once warm
+    "run/test_driver.py",                 # the demo's golden records, kill and resume: ~250 s
+    "run/test_sharding.py",               # the 2-device checks (a process of its own): ~90 s
+    "perception/test_calibration.py",     # ~60 s
+    "eval/test_commands_e2e.py",          # sweep, ablate and VLM-set runs: ~90 s once warm
     "tasks/test_suite_files.py",
     "perception/test_simulated_backend.py",
     "perception/test_simulated_grounding.py",
     "run/test_controls.py",
-    "run/test_bench_run.py",
     "run/test_distributed.py",
     "run/test_cli_errors.py",
 )
