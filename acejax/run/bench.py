@@ -1,12 +1,12 @@
 """Whole-run benchmark: slot-steps/s, jobs/hour and seconds per phase of ``acejax run``.
 
 For each scene kind and batch size B, runs ``--jobs`` jobs of one method (default ACE) on a
-procedural suite (or the ``--suite`` named) with the simulated VLM and a cold reply cache, and times every phase of the
-decision step (:mod:`acejax.run.phases`: compile, observe, remember, think, decide, navigate,
-host). ``--scene procedural`` renders the houses with the JAX box renderer; ``--scene mesh``
-exports the same houses to GLB and runs them through the Warp mesh renderer, as a real scan
-runs. Slot-steps count occupied slots only (the idle slots of a run's tail compute but are
-not counted).
+procedural suite (or the ``--suite`` named) with the simulated VLM and a cold reply cache, and
+times every phase of the decision step (:mod:`acejax.run.phases`: compile, observe, remember,
+think, decide, navigate, host). ``--scene procedural`` renders the houses with the JAX box
+renderer; ``--scene mesh`` exports the same houses to GLB and runs them through the Warp mesh
+renderer, as a real scan runs. Slot-steps count occupied slots only (the idle slots of a run's
+tail compute but are not counted).
 
 Prints a table and writes ``results/bench_run.json`` as ``{"rows": [{"impl", "device",
 "batch", "scene", "slot_steps_per_s", "jobs_per_hour", "phase_s": {...}, ...}]}``; rows for
@@ -124,7 +124,8 @@ def bench_row(scene: str, batch: int, args, sim) -> dict:
     steady = wall - clock.seconds["compile"]
     totals = queue.totals()
     return {"scene": scene, "batch": batch, "method": args.method, "task": args.task,
-            "budget": args.budget, "resolution": sim.camera.width, "jobs": len(records), "slot_steps": ev.slot_steps,
+            "budget": args.budget, "resolution": sim.camera.width, "jobs": len(records),
+            "slot_steps": ev.slot_steps,
             "steps": ev.global_step, "wall_s": round(wall, 3),
             "slot_steps_per_s": round(ev.slot_steps / wall, 3),
             "slot_steps_per_s_steady": round(ev.slot_steps / max(steady, 1e-9), 3),

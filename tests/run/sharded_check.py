@@ -63,10 +63,6 @@ def _queue(bank, cache):
     return VLMQueue(SimulatedVLM(renderer, "strong", seed=0), cache=cache)
 
 
-def _np(tree):
-    return jax.tree_util.tree_map(np.asarray, tree)
-
-
 # Steps left to GSPMD (plain jit); observe, remember and target_fields use per_slot.
 GSPMD_STEPS = ("place_type_requests", "record_outcome", "decide", "reset_slots", "select",
                "put_rows", "walk_fields")
