@@ -18,6 +18,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from acejax.run import device
+from acejax.world.geodesic import grid_sources
 
 DEFAULT_BUDGET_BYTES = 256 << 20
 
@@ -50,8 +51,7 @@ class GoalFields:
             src = np.zeros((n,) + self.shape, bool)
             scenes = np.full(n, missing[0][0], np.int32)  # padding rows: no sources, all inf
             for j, (scene, cells) in enumerate(missing):
-                c = np.frombuffer(cells, np.int64).reshape(-1, 2)
-                src[j, c[:, 0], c[:, 1]] = True
+                src[j] = grid_sources(self.shape, np.frombuffer(cells, np.int64))
                 scenes[j] = scene
             fields = np.asarray(device.geodesic_to(self.reachable, jnp.asarray(scenes),
                                                    jnp.asarray(src), cell_m=self.cell_m))
