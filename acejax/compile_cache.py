@@ -40,4 +40,9 @@ def enable() -> Path | None:
     # Our programs are many and each compiles in well under JAX's default 1 s threshold.
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
     jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+    from acejax import programs  # exported step programs: a new process need not trace them
+    try:
+        programs.set_folder(path / "programs")
+    except OSError:
+        pass
     return path

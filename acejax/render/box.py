@@ -29,6 +29,7 @@ from functools import partial
 import jax
 import jax.numpy as jnp
 
+from acejax.programs import program
 from acejax.render.renderer import check_render_args
 from acejax.render.shading import shade
 from acejax.render.types import BoxScene, Obs
@@ -357,8 +358,8 @@ def default_view_chunk() -> int | None:
     return 8 if jax.default_backend() == "cpu" else None
 
 
-@partial(jax.jit, static_argnames=("width", "height", "tile", "capacity", "overflow_batch",
-                                   "view_chunk", "rgb"))
+@program(static_argnames=("width", "height", "tile", "capacity", "overflow_batch",
+                          "view_chunk", "rgb"))
 def render_boxes(scene: BoxScene, scene_idx: jax.Array, T_c2w: jax.Array, K: jax.Array,
                  width: int, height: int, tile: int | None = None, capacity: int = 32,
                  overflow_batch: int | None = None, view_chunk: int | None = 0,

@@ -26,6 +26,7 @@ from acejax.memory.snapshots import SnapshotMemory
 from acejax.memory.snapshots import update as update_snapshots
 from acejax.perception.detector import DetectorScene, detect_views, view_ids
 from acejax.policy.decision import new_state
+from acejax.programs import program
 from acejax.mapping.state import MapState
 from acejax.mapping.step import map_step
 from acejax.render.box import render_boxes
@@ -61,7 +62,7 @@ def observe(geometry, maps: MapState, scene_idx: jax.Array,
     return _observe(geometry, maps, scene_idx, pose, coverage_range_m, cam, slot_mesh(pose))
 
 
-@partial(jax.jit, static_argnames=("cam", "mesh"), donate_argnums=(1,))
+@program(static_argnames=("cam", "mesh"), donate_argnums=(1,))
 def _observe(geometry, maps, scene_idx, pose, coverage_range_m, cam, mesh):
     def body(geometry, maps, scene_idx, pose, coverage_range_m):
         T = panorama_poses(pose, cam)
@@ -109,7 +110,7 @@ def target_fields(reachable: jax.Array, scene_idx: jax.Array, origin_xy: jax.Arr
     return _target_fields(reachable, *split_rows(rows, mesh), cell_m, mesh)[:n]
 
 
-@partial(jax.jit, static_argnames=("cell_m", "mesh"))
+@program(static_argnames=("cell_m", "mesh"))
 def _target_fields(reachable, scene_idx, origin_xy, pose, target_xy, radius_m, cell_m, mesh):
     def one(reachable, s, origin, p, target, radius):
         free = reachable[s]
@@ -177,7 +178,7 @@ def navigate(reachable: jax.Array, scene_idx: jax.Array, origin_xy: jax.Array, p
     return walk_fields(fields, origin_xy, pose, active, cell_m, step_length_m)
 
 
-@partial(jax.jit, static_argnames=("cell_m",))
+@program(static_argnames=("cell_m",))
 def geodesic_to(reachable: jax.Array, scene_idx: jax.Array, sources: jax.Array, cell_m: float):
     """Distance fields f32 [B, nx, ny] (m) to per-slot source cell masks bool [B, nx, ny] on
     each slot's scene (for L* and the success distance of the metrics)."""
@@ -193,7 +194,7 @@ def remember(labels: DetectorScene, objects: ObjectMemory, snapshots: SnapshotMe
                      slot_mesh(pose))
 
 
-@partial(jax.jit, static_argnames=("views", "mesh"), donate_argnums=(1, 2))
+@program(static_argnames=("views", "mesh"), donate_argnums=(1, 2))
 def _remember(labels, objects, snapshots, obs, scene_idx, pose, step, views, mesh):
     def body(labels, objects, snapshots, obs, scene_idx, pose, step):
         vid = view_ids(jnp.broadcast_to(scene_idx[:, None], obs.T_c2w.shape[:2]), obs.T_c2w)

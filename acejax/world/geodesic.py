@@ -22,6 +22,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from acejax.programs import program
+
 SQRT2 = math.sqrt(2.0)
 # (di, dj) of the 8 neighbours and their step costs in cells.
 OFFSETS = np.array([(di, dj) for di in (-1, 0, 1) for dj in (-1, 0, 1) if (di, dj) != (0, 0)], np.int32)
@@ -110,7 +112,7 @@ def distance_field(free: jnp.ndarray, sources: jnp.ndarray, cell_m: float = 0.1,
     return jnp.where(reached, _value(a, b) * jnp.float32(cell_m), jnp.inf)
 
 
-@partial(jax.jit, static_argnames=("cell_m", "max_sweeps"))
+@program(static_argnames=("cell_m", "max_sweeps"))
 def distance_fields(free: jnp.ndarray, sources: jnp.ndarray, cell_m: float = 0.1,
                     max_sweeps: int | None = None) -> jnp.ndarray:
     """Batched :func:`distance_field`: free [B, nx, ny] or [nx, ny] (shared by all), sources

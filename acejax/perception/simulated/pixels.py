@@ -44,6 +44,7 @@ import jax.numpy as jnp
 from jax import ops
 
 from acejax.perception.regions import GRID
+from acejax.programs import program
 SUPPORT_DEPTH_STEP_M = 0.25
 DEPTH_UNITS_PER_M = 100  # depths summed in centimetres
 FACING_UNITS = 1024  # |cos| summed in 1/1024
@@ -138,7 +139,7 @@ def _one(instance, depth, K, far_depth, n_ids: int, max_visible: int):
             "far": far, "overflow": visible > L}
 
 
-@partial(jax.jit, static_argnames=("n_ids", "max_visible"))
+@program(static_argnames=("n_ids", "max_visible"))
 def image_statistics(instance: jax.Array, depth: jax.Array, K: jax.Array, far_depth: jax.Array,
                      n_ids: int, max_visible: int = MAX_VISIBLE) -> dict:
     """Statistics of N images of one shape: instance i32 [N, H, W] (-1 none, ids < n_ids),
