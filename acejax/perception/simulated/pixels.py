@@ -10,9 +10,11 @@ Every statistic is an integer, so summation order does not matter: sums of round
 step, open space) are single IEEE operations. One term is not bit-stable across programs:
 the facing |cos| is a chain of products and sums that XLA may contract into fused
 multiply-adds differently in another program or on another device, which moves
-round(1024 |cos|) by one unit in ~0.1 % of pixels (measured on the CPU against a
-component-wise form); ``facing_q`` may differ by that much between a CPU and a GPU run
-(not measured on a GPU). Per
+round(1024 |cos|) by one unit in a few pixels in 10,000 (measured on the CPU: the
+component-wise form here against the [H, W, 3]-vector form it replaced, 0.03 %);
+``facing_q`` may differ by that much between a CPU and a GPU run (not measured on a GPU).
+A unit of one pixel moves an instance's mean facing by under 1/1024 and the recognition
+odds it scales by less still. Per
 image, with ``n_ids`` id slots (every instance id of the scenes is below it):
 
 ==============  ==========================================================================
@@ -88,17 +90,20 @@ def _one(instance, depth, K, far_depth, n_ids: int, max_visible: int):
     first = ops.segment_min(jnp.where(valid & (dist == dmin[seg]), pix, _BIG), seg, n)
     first = jnp.where(count > 0, first, 0)
     anchor = jnp.stack([first % W, first // W], -1)
-    # Facing: |cos| of the back-projected neighbours' normal and the viewing ray.
-    zz = depth
+    # Facing: |cos| of the back-projected neighbours' normal and the viewing ray, component by
+    # component (x, y, z planes of [H, W]: ~17x faster on a CPU than [H, W, 3] vectors).
     jj = jnp.arange(W, dtype=jnp.float32)[None, :]
     ii = jnp.arange(H, dtype=jnp.float32)[:, None]
-    P3 = jnp.stack([(jj - K[0, 2]) * zz / K[0, 0], (ii - K[1, 2]) * zz / K[1, 1], zz], -1)
-    du = P3[:-1, 1:] - P3[:-1, :-1]
-    dv = P3[1:, :-1] - P3[:-1, :-1]
-    nrm = jnp.cross(du, dv)
-    ray = P3[:-1, :-1]
-    cos = jnp.abs(jnp.sum(nrm * ray, -1)) / jnp.maximum(
-        jnp.linalg.norm(nrm, axis=-1) * jnp.linalg.norm(ray, axis=-1), 1e-12)
+    zz = depth
+    X, Y = (jj - K[0, 2]) * zz / K[0, 0], (ii - K[1, 2]) * zz / K[1, 1]
+    right = lambda A: A[:-1, 1:] - A[:-1, :-1]
+    down = lambda A: A[1:, :-1] - A[:-1, :-1]
+    u0, u1, u2 = right(X), right(Y), right(zz)
+    v0, v1, v2 = down(X), down(Y), down(zz)
+    n0, n1, n2 = u1 * v2 - u2 * v1, u2 * v0 - u0 * v2, u0 * v1 - u1 * v0  # u × v
+    r0, r1, r2 = X[:-1, :-1], Y[:-1, :-1], zz[:-1, :-1]
+    cos = jnp.abs(n0 * r0 + n1 * r1 + n2 * r2) / jnp.maximum(
+        jnp.sqrt(n0 * n0 + n1 * n1 + n2 * n2) * jnp.sqrt(r0 * r0 + r1 * r1 + r2 * r2), 1e-12)
     cur = instance[:-1, :-1]
     same = (cur >= 0) & (instance[:-1, 1:] == cur) & (instance[1:, :-1] == cur) & (
         zz[:-1, :-1] > 0)
