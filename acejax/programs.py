@@ -42,9 +42,18 @@ _FOLDER: list[Path | None] = [None]
 
 
 def set_folder(path: Path | None) -> None:
-    """Keep exported programs in ``path`` from now on (None: plain ``jax.jit``)."""
+    """Keep exported programs in ``path`` from now on (None: plain ``jax.jit``). Without
+    ``flatbuffers`` (``Exported.serialize`` needs it) the programs stay on plain ``jax.jit``:
+    every export would fail and cost a second trace."""
     if path is not None:
-        path.mkdir(parents=True, exist_ok=True)
+        try:
+            import flatbuffers  # noqa: F401
+        except ImportError:
+            log.warning("flatbuffers is not installed: step programs are traced in every "
+                        "process (pip install flatbuffers)")
+            path = None
+        else:
+            path.mkdir(parents=True, exist_ok=True)
     _FOLDER[0] = path
 
 

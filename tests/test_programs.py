@@ -1,6 +1,7 @@
 """Step programs kept on disk as exported StableHLO (acejax.programs)."""
 
 import logging
+import sys
 from typing import NamedTuple
 
 import jax
@@ -145,3 +146,12 @@ def test_statics_without_a_stable_repr_are_not_kept(folder):
     prog = programs.program(twice, static_argnames=("how",))
     np.testing.assert_array_equal(prog(jnp.ones(2), how=Opaque()), np.full(2, 2.0))
     assert not list(folder.glob("*.exported"))
+
+
+def test_without_flatbuffers_the_programs_stay_on_jit(folder, monkeypatch, caplog):
+    monkeypatch.setitem(sys.modules, "flatbuffers", None)  # import fails
+    with caplog.at_level(logging.WARNING, logger="acejax.programs"):
+        programs.set_folder(folder)
+    assert programs._FOLDER[0] is None and "flatbuffers" in caplog.text
+    pair, k = _inputs()
+    _same(_fresh()(pair, k, power=2), _reference(pair, k, 2))

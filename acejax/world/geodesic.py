@@ -16,7 +16,6 @@ Shortest paths are extracted by descending a field (:func:`descend`), also jit/v
 from __future__ import annotations
 
 import math
-from functools import partial
 
 import jax
 import jax.numpy as jnp

@@ -39,14 +39,13 @@ and its support relations are left out (``rests_on`` -1), never wrong.
 
 from __future__ import annotations
 
-from functools import partial
-
 import jax
 import jax.numpy as jnp
 from jax import ops
 
 from acejax.perception.regions import GRID
 from acejax.programs import program
+
 SUPPORT_DEPTH_STEP_M = 0.25
 DEPTH_UNITS_PER_M = 100  # depths summed in centimetres
 FACING_UNITS = 1024  # |cos| summed in 1/1024
