@@ -14,7 +14,7 @@
 # (gzipped, ~7 MB for both suites) let it start at once. Their key holds a digest of the
 # package's sources, so an entry made before a code change is simply not found (then the
 # host builds the suite itself). Results land in $OUT: bench_run.json (merge it into
-# results/bench_run.json) and t3/ (tables, summary, episodes; no checkpoints or caches). The
+# results/bench_run.json) and t3.tgz (tables, summary, episodes; no checkpoints or caches). The
 # run itself stays in RUN_DIR on the machine, so a call right after this one, while the
 # machine is warm (BENCH_TIMEOUT=0), resumes it. SUITE (default goat-278) is for trying the
 # script on a small suite.
@@ -70,8 +70,8 @@ warp)
     cat /tmp/acejax-wp/part00 /tmp/acejax-wp/part01 /tmp/acejax-wp/part02 | xz -d | tar -C $site -xf - || exit 1
     export PYTHONPATH=$site:. PYTHONUNBUFFERED=1
     python -c "import warp; warp.init(); print(warp.__version__, warp.get_cuda_devices())"
-    timeout "${WARP_TIMEOUT:-400}" python -m acejax.cli bench render --impl warp-mesh jax-box \
-        --batch 1 64 256 1024 --resolution 128 360 --out "$OUT/bench_render.json" 2>&1 | tail -25
+    timeout "${WARP_TIMEOUT:-400}" python -m acejax.cli bench render --impl ${WARP_IMPL:-warp-mesh jax-box} \
+        --batch ${WARP_BATCH:-1 64 256 1024} --resolution 128 360 --out "$OUT/bench_render.json" 2>&1 | tail -25
     ;;
 run)
     export PYTHONUNBUFFERED=1 ACEJAX_SUITE_CACHE=$PWD/.gpucache/suites PYTHONPATH=.
@@ -102,6 +102,10 @@ run)
     # $OUT, so a next call on the still-warm machine resumes it (its checkpoints are far over
     # what a call may bring back); $OUT gets its small outputs.
     RUN=${RUN_DIR:-/tmp/acejax-gpu/t3}
+    # The parent process touches the GPU (suite, plan) before it starts the shards; JAX's
+    # default preallocation (75 % of the card) would leave them too little (session 16: the
+    # shards failed with CUDA_ERROR_OUT_OF_MEMORY), so memory is taken as it is needed.
+    export XLA_PYTHON_CLIENT_PREALLOCATE=false
     resume=(); [ -n "$(ls -A "$RUN" 2> /dev/null)" ] && resume=(--resume)
     setsid python -m acejax.cli ablate --suite "${SUITE:-goat-278}" --table "${TABLE:-main}" \
         ${ROWS:+--rows "$ROWS"} ${SEEDS:+--vlm-seeds "$SEEDS"} --batch "${BATCH:-32}" \
@@ -116,11 +120,11 @@ run)
     pkill -P $killer 2> /dev/null; kill $killer 2> /dev/null
     t2=$(date +%s); echo "t3 rc=$rc $((t2 - t1)) s (${resume[*]:-fresh})"
     grep -v "it/s" "$OUT/t3.log" | tail -c 2500
-    mkdir -p "$OUT/t3"
-    tar -C "$RUN" --exclude=checkpoints --exclude='vlm-cache.sqlite*' -cf - . | tar -C "$OUT/t3" -xf -
+    # one archive: a tree this deep does not come back from a call as loose files (session 16)
+    tar -C "$RUN" --exclude=checkpoints --exclude='vlm-cache.sqlite*' -czf "$OUT/t3.tgz" .
     find "$RUN" -path '*shards/*' -name episodes.jsonl -exec cat {} + 2> /dev/null | wc -l \
         | sed 's/$/ records so far/'
-    du -sh "$OUT/t3" 2>/dev/null
+    du -sh "$OUT/t3.tgz" 2>/dev/null
     ;;
 *)
     echo "usage: $0 prepare|pack-deps|pack-warp|warp N|run" >&2; exit 2 ;;
