@@ -313,6 +313,19 @@ def _bucket(n: int) -> int:
     return 1 << max(0, (n - 1).bit_length())
 
 
+def _calls(members: list, step: int, pad: bool) -> list[list]:
+    """``members`` cut into device calls of ``step`` (a power of two); with ``pad=False`` the
+    rest goes in calls of descending powers of two, each its own bucket."""
+    full = len(members) - len(members) % step
+    out = [members[c:c + step] for c in range(0, full, step)]
+    rest = members[full:]
+    while rest:
+        n = len(rest) if pad else 1 << (len(rest).bit_length() - 1)
+        out.append(rest[:n])
+        rest = rest[n:]
+    return out
+
+
 class SceneRenderer:
     """Renders render keys of a set of houses (host side; one device call per image shape).
 
@@ -452,7 +465,7 @@ class SceneRenderer:
         return self.render([key])[0].rgb
 
     def render_on_device(self, keys: Sequence[str | RenderKey], size: int | None = PROMPT_SIZE,
-                         chunk: int | None = None):
+                         chunk: int | None = None, pad: bool = True):
         """Depth and instance buffers of ``keys`` left on the device, for consumers that
         reduce them there (the simulated VLM's pixel statistics): yields, per device call,
         (indices into ``keys`` (n of them), instance i32 [nb, h, w], depth f32 [nb, h, w] at
@@ -460,7 +473,9 @@ class SceneRenderer:
         K f32 [nb, 3, 3] of the output shape, source scales [n]), the batch padded to nb, a
         power of two, with copies of its first view. ``chunk``: keys per call (default
         ``max_batch``), so the host can work on one call's results while the next renders.
-        Not cached.
+        ``pad=False`` renders what is left after the full chunks in calls of descending powers
+        of two (13 keys: 8, 4, 1) instead of one padded call, for a device where a padded
+        view costs as much as a real one (a CPU); the programs are the same ones. Not cached.
 
         One device program serves each output shape: a source coarser than its output (a
         small crop) is rendered into the top-left corner of an output-sized image with its own
@@ -477,8 +492,7 @@ class SceneRenderer:
             groups.setdefault(k.output_shape(size), []).append(i)
         step = min(chunk or self.max_batch, self.max_batch)
         for (oh, ow), members in groups.items():
-            for c in range(0, len(members), step):
-                rows = members[c:c + step]
+            for rows in _calls(members, step, pad):
                 group = [parsed[i] for i in rows]
                 shapes = [k.render_shape(size) for k in group]
                 bh = max(oh, max(h for h, _ in shapes))

@@ -132,6 +132,32 @@ def test_device_buffers_one_call_per_output_shape_equal_to_host_views():
         assert scales[j] == pytest.approx(views[i].source_scale)
 
 
+def test_unpadded_calls_cut_the_rest_in_powers_of_two_and_render_the_same():
+    """pad=False renders what the full chunks leave in calls of descending powers of two
+    (no padded view is rendered) and gives each key exactly what the padded calls give."""
+    from acejax.perception.render_keys import _calls
+    assert [len(c) for c in _calls(list(range(37)), 16, False)] == [16, 16, 4, 1]
+    assert [len(c) for c in _calls(list(range(37)), 16, True)] == [16, 16, 5]
+    assert sum(_calls(list(range(13)), 16, False), []) == list(range(13))
+    r = SceneRenderer({H.SCENE: H.house()}, min_batch=1, max_batch=16)
+    objs = H.seeable(H.house().instances)
+    keys = [H.look_at(o.id, size=H.SOURCE) for o in objs[:7]]
+    per_key = {}
+    for pad in (True, False):
+        calls = r.device_calls
+        out = list(r.render_on_device(keys, 64, chunk=4, pad=pad))
+        assert [len(rows) for rows, *_ in out] == ([4, 3] if pad else [4, 2, 1])
+        assert [a[1].shape[0] for a in out] == ([4, 4] if pad else [4, 2, 1])
+        assert r.device_calls - calls == len(out)
+        for rows, inst, depth, K, scales in out:
+            for j, i in enumerate(rows):
+                per_key.setdefault(i, []).append((np.asarray(inst[j]), np.asarray(depth[j])))
+    for i in range(len(keys)):
+        (ia, da), (ib, db) = per_key[i]
+        np.testing.assert_array_equal(ia, ib)
+        np.testing.assert_array_equal(da, db)
+
+
 def test_colour_views_of_every_crop_size_share_one_call_and_equal_native_renders():
     """render() (the real-VLM path) renders crops of four source sizes in one call at their
     output shape, each exactly as rendered alone at its own size and scaled up: one compiled

@@ -240,7 +240,8 @@ class SimulatedVLM(Backend):
     """
 
     # Images rendered per device call on a CPU, so one call's tables come over while the next
-    # renders; an accelerator takes the renderer's largest batch.
+    # renders (and what is left over in unpadded power-of-two calls); an accelerator takes the
+    # renderer's largest batch, padded.
     CPU_RENDER_CHUNK = 16
     MATCH_MEMO = 1 << 18  # remembered (image, target) matchings before the memo starts over
     in_process = True
@@ -327,9 +328,9 @@ class SimulatedVLM(Backend):
                 out[i] = from_statistics(k, parse_key(k).scene, shape, Ks[j], source_key(k),
                                          {f: v[j] for f, v in stats.items()}, scales[j])
 
+        cpu = jax.default_backend() == "cpu"
         for rows, inst, depth, K, scales in self.renderer.render_on_device(
-                keys, self.prompt_size,
-                chunk=self.CPU_RENDER_CHUNK if jax.default_backend() == "cpu" else None):
+                keys, self.prompt_size, chunk=self.CPU_RENDER_CHUNK if cpu else None, pad=not cpu):
             far = np.zeros(inst.shape[0], np.float32)
             for j, i in enumerate(rows):
                 far[j] = FAR_DEPTH_M / perceived_depth_scale(self.preset, self.seed,
