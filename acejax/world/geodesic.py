@@ -3,10 +3,18 @@
 The metric is the 8-connected grid's: a move to an axis neighbour costs 1 cell, a diagonal move
 √2 cells, both endpoints must be free (navigable); distance is in metres (cells × ``cell_m``).
 Fields are exact for that metric: a path length is carried as the integer pair (a, b) — a axis
-moves, b diagonal moves — and the field is relaxed by min-plus sweeps over the 8 neighbours
-(Bellman–Ford, Jacobi order) inside a ``lax.while_loop`` until nothing changes. Comparisons use
-a + b·√2 in float32; only the final value is rounded, so errors do not accumulate along long
-paths.
+moves, b diagonal moves — and the field is relaxed by min-plus updates over the 8 neighbours
+(Bellman–Ford) inside a ``lax.while_loop`` until nothing changes. Comparisons use a + b·√2 in
+float32; only the final value is rounded, so errors do not accumulate along long paths. Each cell
+converges to its shortest (a, b) pair, which is unique (√2 is irrational, and on grids of paths
+up to ~1,000 cells the nearest two path lengths differ by far more than float32's rounding), so
+every relaxation order that runs to convergence gives the same bits.
+
+Two orders (speed only): Jacobi sweeps of the whole grid (``"jacobi"``: whole-grid elementwise
+kernels, for accelerators), and line passes (``"lines"``: Gauss–Seidel down, up, right and left,
+each line relaxed from the line before it, so one pass carries a distance across the whole grid;
+a winding house converges in a handful of rounds where Jacobi needs one sweep per cell of path,
+~10x less work on a CPU).
 
 Written for one field ([nx, ny]) and ``jax.vmap``-ed for batches of source sets and/or scenes
 (:func:`distance_fields`); shapes are static, one compilation serves every scene of a grid size.
@@ -59,19 +67,87 @@ def _sweep(a, b, free):
     return best_a, best_b
 
 
+def _shifted(line: jnp.ndarray, dj: int, fill) -> jnp.ndarray:
+    """y[..., j] = line[..., j + dj] for dj in (-1, 1) (``fill`` outside the line)."""
+    edge = jnp.full(line.shape[:-1] + (1,), fill, line.dtype)
+    if dj < 0:
+        return jnp.concatenate([edge, line[..., :-1]], -1)
+    return jnp.concatenate([line[..., 1:], edge], -1)
+
+
+def _relax_line(prev_a, prev_b, a, b, free):
+    """One line (a, b) [n] relaxed from its 3 neighbours on the (already relaxed) previous
+    line: the one across (an axis move) and the two diagonal ones."""
+    best_a, best_b, best_v = a, b, _value(a, b)
+    for dj in (-1, 0, 1):
+        if dj:
+            na, nb = _shifted(prev_a, dj, _UNREACHED), _shifted(prev_b, dj, 0) + 1
+        else:
+            na, nb = prev_a + 1, prev_b
+        nv = _value(na, nb)
+        better = free & (nv < best_v)
+        best_a = jnp.where(better, na, best_a)
+        best_b = jnp.where(better, nb, best_b)
+        best_v = jnp.where(better, nv, best_v)
+    return best_a, best_b
+
+
+def _line_pass(a, b, free):
+    """Gauss–Seidel down axis 0: each row relaxed from the row above it, already relaxed."""
+    def step(prev, row):
+        out = _relax_line(*prev, *row)
+        return out, out
+
+    _, (ra, rb) = jax.lax.scan(step, (a[0], b[0]), (a[1:], b[1:], free[1:]))
+    return jnp.concatenate([a[:1], ra]), jnp.concatenate([b[:1], rb])
+
+
+# The four pass directions as (to rows-first, back) views of a grid.
+_DIRECTIONS = ((lambda x: x, lambda x: x), (lambda x: x[::-1], lambda x: x[::-1]),
+               (lambda x: x.T, lambda x: x.T), (lambda x: x.T[::-1], lambda x: x[::-1].T))
+
+
+def _relax_lines(a, b, free, limit: int):
+    """Rounds of line passes in the four directions until a round changes nothing: then every
+    cell satisfies all 8 of its neighbour relations (the rows' passes check the vertical and
+    diagonal ones, the columns' the horizontal and diagonal ones), the Bellman–Ford fixed
+    point."""
+    def body(carry):
+        a0, b0, _, it = carry
+        a, b = a0, b0
+        for fwd, back in _DIRECTIONS:
+            ra, rb = _line_pass(fwd(a), fwd(b), fwd(free))
+            a, b = back(ra), back(rb)
+        return a, b, jnp.any((a != a0) | (b != b0)), it + 1
+
+    carry = (a, b, jnp.bool_(True), jnp.int32(0))
+    a, b, _, _ = jax.lax.while_loop(lambda c: c[2] & (c[3] < limit), body, carry)
+    return a, b
+
+
+def default_method() -> str:
+    """Relaxation order of :func:`distance_field`: line passes on a CPU, Jacobi sweeps (whole-
+    grid kernels) on an accelerator."""
+    return "lines" if jax.default_backend() == "cpu" else "jacobi"
+
+
 def distance_field(free: jnp.ndarray, sources: jnp.ndarray, cell_m: float = 0.1,
-                   max_sweeps: int | None = None, exact_at: jnp.ndarray | None = None
-                   ) -> jnp.ndarray:
+                   max_sweeps: int | None = None, exact_at: jnp.ndarray | None = None,
+                   method: str | None = None) -> jnp.ndarray:
     """Geodesic distance (m) from the nearest source cell, for one grid.
 
     free:    bool [nx, ny], the navigable cells.
     sources: bool [nx, ny]; only free sources count.
-    exact_at: optional i32 [2], a cell (the agent's) the caller descends from: the relaxation
-        stops once every cell no farther from the sources than that cell's distance + √2 is
-        exact, which is all a shortest-path walk from it reads (see below).
+    exact_at: optional i32 [2], a cell (the agent's) the caller descends from: Jacobi sweeps
+        stop once every cell no farther from the sources than that cell's distance + √2 is
+        exact, which is all a shortest-path walk from it reads (see below). Line passes
+        converge everywhere in less time than that takes, so they ignore it.
+    method: ``"jacobi"`` or ``"lines"`` (module doc; default :func:`default_method`): the
+        same field wherever both converge (everywhere without ``exact_at``).
     Returns f32 [nx, ny]: metres along the 8-connected grid, 0 at sources, +inf where no source
-    is reachable (and on blocked cells). ``max_sweeps`` bounds the relaxation (default: enough
-    for any path on the grid, nx·ny); the loop stops as soon as a sweep changes nothing.
+    is reachable (and on blocked cells). ``max_sweeps`` bounds the relaxation (Jacobi sweeps,
+    or rounds of line passes; default: enough for any path on the grid, nx·ny); the loop stops
+    as soon as a sweep or round changes nothing.
 
     Why the early stop is exact: after k Jacobi sweeps every cell whose shortest path has ≤ k
     moves holds its final value, and a path of h moves is at least h cells long, so every cell
@@ -82,12 +158,19 @@ def distance_field(free: jnp.ndarray, sources: jnp.ndarray, cell_m: float = 0.1,
     (a frontier a few metres off) stop after tens of sweeps instead of the hundreds a winding
     house needs to converge.
     """
+    method = method or default_method()
+    if method not in ("jacobi", "lines"):
+        raise ValueError(f"distance_field: method {method!r}: 'jacobi' or 'lines'")
     free = jnp.asarray(free, bool)
     src = jnp.asarray(sources, bool) & free
     nx, ny = free.shape
     limit = int(max_sweeps if max_sweeps is not None else nx * ny)
     a0 = jnp.where(src, 0, _UNREACHED).astype(jnp.int32)
     b0 = jnp.zeros((nx, ny), jnp.int32)
+    if method == "lines":
+        a, b = _relax_lines(a0, b0, free, limit)
+        reached = free & (a < _UNREACHED // 2)
+        return jnp.where(reached, _value(a, b) * jnp.float32(cell_m), jnp.inf)
 
     def settled(a, b, it):
         if exact_at is None:
@@ -111,17 +194,18 @@ def distance_field(free: jnp.ndarray, sources: jnp.ndarray, cell_m: float = 0.1,
     return jnp.where(reached, _value(a, b) * jnp.float32(cell_m), jnp.inf)
 
 
-@program(static_argnames=("cell_m", "max_sweeps"))
+@program(static_argnames=("cell_m", "max_sweeps", "method"))
 def distance_fields(free: jnp.ndarray, sources: jnp.ndarray, cell_m: float = 0.1,
-                    max_sweeps: int | None = None) -> jnp.ndarray:
+                    max_sweeps: int | None = None, method: str | None = None) -> jnp.ndarray:
     """Batched :func:`distance_field`: free [B, nx, ny] or [nx, ny] (shared by all), sources
     [B, nx, ny] → f32 [B, nx, ny] metres. One program for all B (vmap); jit-compiled per grid
     shape."""
     free = jnp.asarray(free, bool)
     sources = jnp.asarray(sources, bool)
+    one = lambda f, s: distance_field(f, s, cell_m, max_sweeps, method=method)
     if free.ndim == 2:
-        return jax.vmap(lambda s: distance_field(free, s, cell_m, max_sweeps))(sources)
-    return jax.vmap(lambda f, s: distance_field(f, s, cell_m, max_sweeps))(free, sources)
+        return jax.vmap(lambda s: one(free, s))(sources)
+    return jax.vmap(one)(free, sources)
 
 
 def descend(dist: jnp.ndarray, start: jnp.ndarray, cell_m: float, max_len: int):

@@ -3,6 +3,7 @@
 import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
@@ -116,8 +117,8 @@ def test_descend_follows_a_shortest_path():
 
 
 def test_early_stop_is_exact_wherever_a_walk_from_the_cell_reads(house):
-    """distance_field(exact_at=c) stops once the cells no farther than d(c) + √2 are final: they
-    equal the converged field, farther cells are upper bounds, and it does stop early."""
+    """Jacobi sweeps with exact_at=c stop once the cells no farther than d(c) + √2 are final:
+    they equal the converged field, farther cells are upper bounds, and it does stop early."""
     ng = navgrid(house)
     navigable = jnp.asarray(ng.navigable)
     src = grid_sources(ng.navigable.shape, [ng.start_cell])
@@ -126,7 +127,7 @@ def test_early_stop_is_exact_wherever_a_walk_from_the_cell_reads(house):
     near = reach[np.argsort(full[reach[:, 0], reach[:, 1]])[len(reach) // 10]]  # a close cell
     for cell in (near, reach[np.argmax(full[reach[:, 0], reach[:, 1]])]):
         part = np.asarray(distance_field(navigable, jnp.asarray(src), 0.1,
-                                         exact_at=jnp.asarray(cell, jnp.int32)))
+                                         exact_at=jnp.asarray(cell, jnp.int32), method="jacobi"))
         v = full[tuple(cell)]
         inside = np.isfinite(full) & (full <= v + np.sqrt(2) * 0.1 + 1e-6)
         np.testing.assert_array_equal(part[inside], full[inside])
@@ -138,5 +139,32 @@ def test_early_stop_is_exact_wherever_a_walk_from_the_cell_reads(house):
             np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
     # the near cell's field was cut short: far cells still over-estimated or unreached
     part = np.asarray(distance_field(navigable, jnp.asarray(src), 0.1,
-                                     exact_at=jnp.asarray(near, jnp.int32)))
+                                     exact_at=jnp.asarray(near, jnp.int32), method="jacobi"))
     assert np.any(part[np.isfinite(full)] > full[np.isfinite(full)] + 1e-6)
+
+
+def test_line_passes_and_jacobi_sweeps_give_the_same_bits(house):
+    """Both relaxation orders converge to each cell's unique shortest (a, b) pair: bit-equal
+    fields on random grids with walls and on a whole house, several sources each; line passes
+    ignore exact_at (they converge everywhere)."""
+    rng = np.random.default_rng(5)
+    frees = [random_grid(rng, (41, 33)) for _ in range(4)]
+    srcs = [rng.random(f.shape) < 0.01 for f in frees]
+    ng = navgrid(house)
+    nav = np.zeros((4,) + ng.reachable.shape, bool)
+    cells = np.argwhere(ng.reachable)
+    for k in range(4):
+        nav[k][tuple(cells[rng.integers(len(cells), size=k + 1)].T)] = True
+    for free, src in ((np.stack(frees), np.stack(srcs)), (ng.reachable, nav)):
+        lines = np.asarray(distance_fields(free, src, cell_m=0.1, method="lines"))
+        jacobi = np.asarray(distance_fields(free, src, cell_m=0.1, method="jacobi"))
+        np.testing.assert_array_equal(lines, jacobi)
+        assert np.isfinite(lines).sum() > 1000
+    far = cells[np.argmax(np.asarray(distance_field(jnp.asarray(ng.reachable),
+                                                   jnp.asarray(nav[0]), 0.1))[tuple(cells.T)])]
+    cut = distance_field(jnp.asarray(ng.reachable), jnp.asarray(nav[0]), 0.1,
+                         exact_at=jnp.asarray(cells[0], jnp.int32), method="lines")
+    full = distance_fields(ng.reachable, nav[:1], cell_m=0.1, method="jacobi")[0]
+    assert float(cut[tuple(far)]) == float(full[tuple(far)])
+    with pytest.raises(ValueError, match="method"):
+        distance_field(jnp.asarray(ng.reachable), jnp.asarray(nav[0]), 0.1, method="dijkstra")
