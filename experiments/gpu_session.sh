@@ -98,7 +98,10 @@ run)
     # TABLE picks the table (main: paper Table 3; 5, 6: the ablations), ROWS a subset of its
     # configurations (e.g. ace,no-dp for the EVP recovery analysis), SEEDS the simulator
     # seeds (e.g. 1,2), BATCH the slots per shard process (64 to pool with the CPU's seed-0
-    # folders, which ran at B = 64: a resume keeps a run's B). The run folder lives outside
+    # folders, which ran at B = 64: a resume keeps a run's B), SHARDS the processes (default
+    # 8; the run is bound by each process's host Python, and the host has 16 cores: session 16
+    # saw 8 x B=64 finish only 79 of seed 1's 532 goat-278 jobs in 520 s, as a GOAT job is
+    # 200-300 steps long and all of a shard's jobs run at once). The run folder lives outside
     # $OUT, so a next call on the still-warm machine resumes it (its checkpoints are far over
     # what a call may bring back); $OUT gets its small outputs.
     RUN=${RUN_DIR:-/tmp/acejax-gpu/t3}
@@ -109,7 +112,7 @@ run)
     resume=(); [ -n "$(ls -A "$RUN" 2> /dev/null)" ] && resume=(--resume)
     setsid python -m acejax.cli ablate --suite "${SUITE:-goat-278}" --table "${TABLE:-main}" \
         ${ROWS:+--rows "$ROWS"} ${SEEDS:+--vlm-seeds "$SEEDS"} --batch "${BATCH:-32}" \
-        --ray processes --shards 8 --no-progress --out "$RUN" "${resume[@]}" \
+        --ray processes --shards "${SHARDS:-8}" --no-progress --out "$RUN" "${resume[@]}" \
         > "$OUT/t3.log" 2>&1 &
     pid=$!
     # a time limit for the whole process group: the shard processes go with their parent
