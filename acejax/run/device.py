@@ -97,8 +97,9 @@ def target_fields(reachable: jax.Array, scene_idx: jax.Array, origin_xy: jax.Arr
                   pose: jax.Array, target_xy: jax.Array, radius_m: jax.Array, cell_m: float):
     """Geodesic fields f32 [n, nx, ny] (m) to each row's target: the reachable cells within
     ``radius_m`` [n] of ``target_xy`` [n, 2] on scene ``scene_idx`` [n]. Exact wherever a walk
-    from ``pose`` [n, 3] towards the target reads them (``distance_field(exact_at=...)``) —
-    also from any later pose on that walk, so a slot keeps its field while its target stays.
+    from ``pose`` [n, 3] towards the target reads them (``distance_field(exact_at=...)``;
+    everywhere with the CPU's line passes) — also from any later pose on that walk, so a slot
+    keeps its field while its target stays.
 
     With ``reachable`` replicated over a mesh (a sharded run), the n rows are split over its
     devices (padded to a multiple of their number), instead of every device computing all."""
