@@ -51,20 +51,23 @@ def _value(a: jnp.ndarray, b: jnp.ndarray) -> jnp.ndarray:
     return a.astype(jnp.float32) + b.astype(jnp.float32) * jnp.float32(SQRT2)
 
 
-def _sweep(a, b, free):
-    """One Jacobi relaxation over the 8 neighbours: (a, b) ← best of itself and
-    neighbour + step, on free cells only."""
-    best_a, best_b = a, b
-    best_v = _value(a, b)
-    for (di, dj), diag in zip(OFFSETS.tolist(), DIAGONAL.tolist()):
-        na = _neighbour(a, di, dj, _UNREACHED) + (0 if diag else 1)
-        nb = _neighbour(b, di, dj, 0) + (1 if diag else 0)
+def _relax(a, b, free, candidates):
+    """(a, b) ← the best of itself and each candidate path (na, nb), on free cells only."""
+    best_a, best_b, best_v = a, b, _value(a, b)
+    for na, nb in candidates:
         nv = _value(na, nb)
         better = free & (nv < best_v)
         best_a = jnp.where(better, na, best_a)
         best_b = jnp.where(better, nb, best_b)
         best_v = jnp.where(better, nv, best_v)
     return best_a, best_b
+
+
+def _sweep(a, b, free):
+    """One Jacobi relaxation over the 8 neighbours: neighbour + step."""
+    return _relax(a, b, free, ((_neighbour(a, di, dj, _UNREACHED) + (0 if diag else 1),
+                                _neighbour(b, di, dj, 0) + (1 if diag else 0))
+                               for (di, dj), diag in zip(OFFSETS.tolist(), DIAGONAL.tolist())))
 
 
 def _shifted(line: jnp.ndarray, dj: int, fill) -> jnp.ndarray:
@@ -78,18 +81,9 @@ def _shifted(line: jnp.ndarray, dj: int, fill) -> jnp.ndarray:
 def _relax_line(prev_a, prev_b, a, b, free):
     """One line (a, b) [n] relaxed from its 3 neighbours on the (already relaxed) previous
     line: the one across (an axis move) and the two diagonal ones."""
-    best_a, best_b, best_v = a, b, _value(a, b)
-    for dj in (-1, 0, 1):
-        if dj:
-            na, nb = _shifted(prev_a, dj, _UNREACHED), _shifted(prev_b, dj, 0) + 1
-        else:
-            na, nb = prev_a + 1, prev_b
-        nv = _value(na, nb)
-        better = free & (nv < best_v)
-        best_a = jnp.where(better, na, best_a)
-        best_b = jnp.where(better, nb, best_b)
-        best_v = jnp.where(better, nv, best_v)
-    return best_a, best_b
+    return _relax(a, b, free, ((_shifted(prev_a, -1, _UNREACHED), _shifted(prev_b, -1, 0) + 1),
+                               (prev_a + 1, prev_b),
+                               (_shifted(prev_a, 1, _UNREACHED), _shifted(prev_b, 1, 0) + 1)))
 
 
 def _line_pass(a, b, free):
