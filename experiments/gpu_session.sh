@@ -94,6 +94,12 @@ run)
         timeout "$BENCH_TIMEOUT" python -m acejax.cli bench run --batch 256 --budget 20 \
             --out "$OUT/bench_run.json" 2>&1 | grep -v Warn | tail -8
     fi
+    # which geodesic order is faster here (acejax.world.geodesic.default_method picks Jacobi
+    # sweeps on an accelerator; the CPU's line passes were 7-11x faster there)
+    if [ "${FIELDS_TIMEOUT:-120}" -gt 0 ]; then
+        timeout "${FIELDS_TIMEOUT:-120}" python experiments/bench_fields.py --batch 64 256 1024 \
+            --out "$OUT/bench_fields.json" 2>&1 | grep -v Warn | tail -16
+    fi
     t1=$(date +%s); echo "bench $((t1 - t0)) s"
     # TABLE picks the table (main: paper Table 3; 5, 6: the ablations), ROWS a subset of its
     # configurations (e.g. ace,no-dp for the EVP recovery analysis), SEEDS the simulator
