@@ -19,7 +19,7 @@
 # machine is warm (BENCH_TIMEOUT=0), resumes it. SUITE (default goat-278) is for trying the
 # script on a small suite.
 set -u
-SUITES=("goat-278" "procedural:eqa=256,houses=64,seed=7")
+SUITES=("goat-278" "procedural:eqa=256,houses=64,seed=7" "procedural:eqa=64,houses=16,seed=7")
 case "${1:-}" in
 prepare)
     # only this code's entries travel (a call carries 64 MiB)
