@@ -314,8 +314,8 @@ def _bucket(n: int) -> int:
 
 
 def _calls(members: list, step: int, pad: bool) -> list[list]:
-    """``members`` cut into device calls of ``step`` (a power of two); with ``pad=False`` the
-    rest goes in calls of descending powers of two, each its own bucket."""
+    """``members`` cut into device calls of ``step``; with ``pad=False`` the rest goes in
+    calls of descending powers of two, each its own bucket (:func:`_bucket`)."""
     full = len(members) - len(members) % step
     out = [members[c:c + step] for c in range(0, full, step)]
     rest = members[full:]
