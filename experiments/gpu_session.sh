@@ -7,6 +7,7 @@
 #                                             # suite-cache entries into .gpucache/suites
 #   bash experiments/gpu_session.sh pack-deps # here, once: NumPy and SciPy for the GPU into .whl
 #   bash experiments/gpu_session.sh run       # there: carry .gpucache and .whl
+#   bash experiments/gpu_session.sh table7    # there, the same carry: Table 7 on goat-278
 #   bash experiments/gpu_session.sh pack-warp # here, once; then `warp 0`, `warp 1`, `warp 2`
 #                                             # there, three calls carrying .wp0, .wp1, .wp2
 #
@@ -19,6 +20,25 @@
 # machine is warm (BENCH_TIMEOUT=0), resumes it. SUITE (default goat-278) is for trying the
 # script on a small suite.
 set -u
+
+gpu_host_env() {
+    export PYTHONUNBUFFERED=1 ACEJAX_SUITE_CACHE=$PWD/.gpucache/suites PYTHONPATH=.
+    nvidia-smi -L 2> /dev/null; nproc
+    # The suite cache's key holds the NumPy and SciPy versions, and the image's are not the
+    # ones the entries were built with. This machine's versions travel in .whl (cp312 wheels
+    # unpacked without their tests and packed as numpy-scipy-cp312.tar.xz, to fit a call's
+    # 64 MiB) and go first on the path when they import cleanly there.
+    local deps=/tmp/acejax-deps
+    if [ -f .whl/numpy-scipy-cp312.tar.xz ] && [ ! -d $deps/numpy ]; then
+        mkdir -p $deps && tar -C $deps -xJf .whl/numpy-scipy-cp312.tar.xz
+        python -m pip install -q --no-deps --no-index --target $deps .whl/*.whl > /dev/null 2>&1
+    fi
+    if [ -d $deps/numpy ] && PYTHONPATH=$deps python -c "import numpy, scipy.ndimage, jax.numpy"; then
+        export PYTHONPATH=$deps:.
+    fi
+    python -c "import numpy, scipy, jax; print(numpy.__version__, scipy.__version__, jax.__version__, jax.devices())"
+}
+
 SUITES=("goat-278" "procedural:eqa=256,houses=64,seed=7" "procedural:eqa=64,houses=16,seed=7")
 case "${1:-}" in
 prepare)
@@ -74,21 +94,7 @@ warp)
         --batch ${WARP_BATCH:-1 64 256 1024} --resolution 128 360 --out "$OUT/bench_render.json" 2>&1 | tail -25
     ;;
 run)
-    export PYTHONUNBUFFERED=1 ACEJAX_SUITE_CACHE=$PWD/.gpucache/suites PYTHONPATH=.
-    nvidia-smi -L; nproc
-    # The suite cache's key holds the NumPy and SciPy versions, and the image's are not the
-    # ones the entries were built with. This machine's versions travel in .whl (cp312 wheels
-    # unpacked without their tests and packed as numpy-scipy-cp312.tar.xz, to fit a call's
-    # 64 MiB) and go first on the path when they import cleanly there.
-    deps=/tmp/acejax-deps
-    if [ -f .whl/numpy-scipy-cp312.tar.xz ] && [ ! -d $deps/numpy ]; then
-        mkdir -p $deps && tar -C $deps -xJf .whl/numpy-scipy-cp312.tar.xz
-        python -m pip install -q --no-deps --no-index --target $deps .whl/*.whl > /dev/null 2>&1
-    fi
-    if [ -d $deps/numpy ] && PYTHONPATH=$deps python -c "import numpy, scipy.ndimage, jax.numpy"; then
-        export PYTHONPATH=$deps:.
-    fi
-    python -c "import numpy, scipy, jax; print(numpy.__version__, scipy.__version__, jax.__version__, jax.devices())"
+    gpu_host_env
     t0=$(date +%s)
     if [ "${BENCH_TIMEOUT:-150}" -gt 0 ]; then
         timeout "$BENCH_TIMEOUT" python -m acejax.cli bench run --batch 256 --budget 20 \
@@ -135,6 +141,36 @@ run)
         | sed 's/$/ records so far/'
     du -sh "$OUT/t3.tgz" 2>/dev/null
     ;;
+table7)
+    # Table 7 on goat-278 (ACE with each simulated strength preset, priced as its model): one
+    # process per preset side by side (`--vlm-set` runs without --ray), each into its own
+    # folder, then their vlm/<preset> folders joined under one and the table written by a
+    # --resume of the two-preset command, which finds both complete. Output: $OUT/t7.tgz.
+    gpu_host_env
+    export XLA_PYTHON_CLIENT_PREALLOCATE=false XLA_PYTHON_CLIENT_MEM_FRACTION=0.45
+    RUN=${RUN_DIR:-/tmp/acejax-gpu/t7}; mkdir -p "$RUN"
+    PRESETS=${PRESETS:-sim:strong@gpt-4o,sim:medium@qwen3.5-397b}
+    t0=$(date +%s); pids=()
+    for p in ${PRESETS//,/ }; do
+        one="$RUN/one-${p%%@*}"; one=${one/:/-}
+        resume=(); [ -n "$(ls -A "$one" 2> /dev/null)" ] && resume=(--resume)
+        setsid timeout "${T7_TIMEOUT:-480}" python -m acejax.cli ablate --suite "${SUITE:-goat-278}" \
+            --vlm-set "$p" --methods ace --batch "${BATCH:-64}" --no-progress --out "$one" \
+            "${resume[@]}" > "$one.log" 2>&1 &
+        pids+=($!)
+    done
+    rc=0; for pid in "${pids[@]}"; do wait "$pid" || rc=$?; done
+    echo "presets rc=$rc $(( $(date +%s) - t0 )) s"
+    tail -n 3 "$RUN"/one-*.log
+    mkdir -p "$RUN/t7/vlm"
+    for d in "$RUN"/one-*/vlm/*; do [ -d "$RUN/t7/vlm/$(basename "$d")" ] || cp -r "$d" "$RUN/t7/vlm/"; done
+    if [ "$rc" = 0 ]; then
+        python -m acejax.cli ablate --suite "${SUITE:-goat-278}" --vlm-set "$PRESETS" --methods ace \
+            --batch "${BATCH:-64}" --no-progress --out "$RUN/t7" --resume 2>&1 | tail -12
+    fi
+    tar -C "$RUN" --exclude=checkpoints --exclude='vlm-cache.sqlite*' -czf "$OUT/t7.tgz" .
+    du -sh "$OUT/t7.tgz"
+    ;;
 *)
-    echo "usage: $0 prepare|pack-deps|pack-warp|warp N|run" >&2; exit 2 ;;
+    echo "usage: $0 prepare|pack-deps|pack-warp|warp N|run|table7" >&2; exit 2 ;;
 esac
