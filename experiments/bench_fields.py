@@ -1,8 +1,8 @@
 """Geodesic target fields: Jacobi sweeps against line passes (``acejax.world.geodesic``).
 
-Times the navigation phase's field program (``acejax.run.device.target_fields``: one field per
-row to a target disc on that row's house, exact where a walk from the row's agent cell reads
-it) with each relaxation order forced, on the houses of a procedural suite, and the fully
+Times the fields of the navigation phase's program (``acejax.run.device.target_fields``: one
+field per row to a target disc on that row's house, exact where a walk from the row's agent
+cell reads it; the discs are computed once, outside the timing) with each relaxation order, on the houses of a procedural suite, and the fully
 converged fields of the metrics (``distance_fields``). Agent and target cells are drawn at
 random among each house's reachable cells. Checks that the orders agree: the converged fields
 bit for bit, and the early-stopped Jacobi field at every agent cell.
@@ -71,34 +71,30 @@ def main(argv: list[str]) -> int:
     cell_m = sim.map.voxel_m
     suite = load_suite(f"procedural:eqa={4 * args.houses},houses={args.houses},seed={args.seed}",
                        sim)
-    reachable = suite.bank.reachable
-    host = np.asarray(reachable)
+    host = np.asarray(suite.bank.reachable)
     grid = "x".join(map(str, host.shape[1:]))
 
-    def target_fields(method):  # device.target_fields with the order forced (origin 0)
-        def one(s, cell, target):
-            free = reachable[s]
-            src = _target_sources(free, jnp.zeros(2), cell_m, target, jnp.float32(0.3))
-            return geodesic.distance_field(free, src, cell_m, exact_at=cell, method=method)
-        return jax.jit(jax.vmap(one))
+    def target_fields(method):  # device.target_fields' fields with the order forced
+        return jax.jit(jax.vmap(lambda f, src, cell: geodesic.distance_field(
+            f, src, cell_m, exact_at=cell, method=method)))
 
     rows = []
     for batch in args.batch:
         scene, agent, target = _inputs(host, batch, args.seed + batch, cell_m)
-        s, a, t = (jnp.asarray(x) for x in (scene, agent.astype(np.int32), target))
+        free = host[scene]
+        src = np.asarray(jax.vmap(lambda f, tg: _target_sources(  # map origins at 0
+            f, jnp.zeros(2), cell_m, tg, jnp.float32(0.3)))(free, target))
+        f_d, s_d, a_d = (jnp.asarray(x) for x in (free, src, agent.astype(np.int32)))
         fields = {}
         for method in ("jacobi", "lines"):
             fn = target_fields(method)
-            fields[method] = np.asarray(fn(s, a, t))
+            fields[method] = np.asarray(fn(f_d, s_d, a_d))
             rows.append({"device": device_label(), "batch": batch, "grid": grid,
                          "program": "target_fields", "method": method,
-                         "s_per_call": round(_time(lambda: fn(s, a, t), args.repeats), 4)})
+                         "s_per_call": round(_time(lambda: fn(f_d, s_d, a_d), args.repeats), 4)})
         at = (np.arange(batch), agent[:, 0], agent[:, 1])
         if not np.array_equal(fields["jacobi"][at], fields["lines"][at]):
             raise SystemExit("bench_fields: the orders disagree at an agent cell")
-        src = np.asarray(jax.vmap(lambda sc, tg: _target_sources(
-            reachable[sc], jnp.zeros(2), cell_m, tg, jnp.float32(0.3)))(s, t))
-        free = host[scene]
         full = {}
         for method in ("jacobi", "lines"):
             full[method] = np.asarray(geodesic.distance_fields(free, src, cell_m=cell_m,

@@ -119,6 +119,30 @@ def _relax_lines(a, b, free, limit: int):
     return a, b
 
 
+def _relax_jacobi(a, b, free, limit: int, exact_at):
+    """Jacobi sweeps, ``_SWEEPS_PER_CHECK`` between checks, until a check finds no change or
+    the cells a walk from ``exact_at`` reads are final (:func:`distance_field`)."""
+    def settled(a, b, it):
+        if exact_at is None:
+            return jnp.bool_(False)
+        c = jnp.asarray(exact_at, jnp.int32)
+        return it.astype(jnp.float32) >= _value(a[c[0], c[1]], b[c[0], c[1]]) + 2.0
+
+    def cond(carry):
+        a, b, changed, it = carry
+        return changed & (it < limit) & ~settled(a, b, it)
+
+    def body(carry):
+        a, b, _, it = carry
+        v_before = _value(a, b)
+        for _ in range(_SWEEPS_PER_CHECK):
+            a, b = _sweep(a, b, free)
+        return a, b, jnp.any(_value(a, b) < v_before), it + _SWEEPS_PER_CHECK
+
+    a, b, _, _ = jax.lax.while_loop(cond, body, (a, b, jnp.bool_(True), jnp.int32(0)))
+    return a, b
+
+
 def default_method() -> str:
     """Relaxation order of :func:`distance_field`: line passes on a CPU, Jacobi sweeps (whole-
     grid kernels) on an accelerator."""
@@ -163,27 +187,8 @@ def distance_field(free: jnp.ndarray, sources: jnp.ndarray, cell_m: float = 0.1,
     b0 = jnp.zeros((nx, ny), jnp.int32)
     if method == "lines":
         a, b = _relax_lines(a0, b0, free, limit)
-        reached = free & (a < _UNREACHED // 2)
-        return jnp.where(reached, _value(a, b) * jnp.float32(cell_m), jnp.inf)
-
-    def settled(a, b, it):
-        if exact_at is None:
-            return jnp.bool_(False)
-        c = jnp.asarray(exact_at, jnp.int32)
-        return it.astype(jnp.float32) >= _value(a[c[0], c[1]], b[c[0], c[1]]) + 2.0
-
-    def cond(carry):
-        a, b, changed, it = carry
-        return changed & (it < limit) & ~settled(a, b, it)
-
-    def body(carry):
-        a, b, _, it = carry
-        v_before = _value(a, b)
-        for _ in range(_SWEEPS_PER_CHECK):
-            a, b = _sweep(a, b, free)
-        return a, b, jnp.any(_value(a, b) < v_before), it + _SWEEPS_PER_CHECK
-
-    a, b, _, _ = jax.lax.while_loop(cond, body, (a0, b0, jnp.bool_(True), jnp.int32(0)))
+    else:
+        a, b = _relax_jacobi(a0, b0, free, limit, exact_at)
     reached = free & (a < _UNREACHED // 2)
     return jnp.where(reached, _value(a, b) * jnp.float32(cell_m), jnp.inf)
 
